@@ -78,6 +78,8 @@ def pinocchio_us(sk, x):
 
 def main():
     cache = Path(os.environ.get("BENCH_CACHE") or tempfile.mkdtemp(prefix="workbench-bench-"))
+    # Timings on a shared machine scale with its load: say what it was.
+    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
     print(f"{'bird':8s} {'steps/beat':>10s} {'numpy µs':>10s} {'interp µs':>10s} {'compiled µs':>12s} {'pin aba µs':>11s} "
           f"{'ratio':>6s} {'beat ms':>8s} {'compile s':>9s}")
     for name in available_birds():
@@ -106,6 +108,7 @@ def main():
     x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
     s = best(lambda: comp.simulate(beat, x0, duration=400 * comp.dt), 10)
     print(f"eagle, 400-step beat (compiled): {s * 1e3:.2f} ms (target <= 8 ms)")
+    print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 
 def feathers_of(sk):

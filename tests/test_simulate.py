@@ -313,14 +313,36 @@ def test_beat_parameters_layout(skeletons):
 # --- plausibility (needs the real feathers) -----------------------------------------------------
 
 
+@pytest.mark.parametrize("name", BIRDS)
+def test_default_beat_tethered_lift_of_the_order_of_weight(name, skeletons):
+    """The plausibility check of the issue: the default beat at the reference frequency, bird held level at cruise."""
+    sim = build(skeletons[name], mode="numpy")
+    tb = sim.tethered_beat(sim.bird.default_wingbeat(), samples=32)
+    print(f"{name}: tethered default beat: mean lift / weight = {tb.lift_to_weight:.3f}, thrust / weight = {tb.mean_force[0] / tb.weight:.3f}")
+    assert 0.2 < tb.lift_to_weight < 5.0
+    assert abs(tb.mean_force[1]) < 1e-9 * tb.weight and numpy.abs(tb.mean_moment[[0, 2]]).max() < 1e-9 * tb.weight  # symmetric
+    # Held nose-up, the same beat lifts more (the angle of attack grows on every segment).
+    assert sim.tethered_beat(sim.bird.default_wingbeat(), samples=32, pitch=math.radians(5)).lift_to_weight > tb.lift_to_weight
+
+
+def test_tethered_beat_errors(skeletons):
+    sim = build(skeletons["sparrow"], mode="numpy")
+    with pytest.raises(ParameterError, match="samples"):
+        sim.tethered_beat(sim.bird.default_wingbeat(), samples=1)
+    with pytest.raises(ParameterError, match="beat"):
+        sim.tethered_beat([0.5] * 17)
+
+
 @pytest.mark.xfail(
     strict=True,
-    reason="known open defect of issue 4: the default (unoptimized) beat gives a DOWNWARD mean aero force "
-    "(eagle -0.10, raven -1.42, sparrow -3.08 of the weight); the beat's attitude or a frame/sign convention "
-    "between feathers and simulate is still to be found. strict: this flags the day it passes.",
+    reason="diagnosed, left to the optimizer (issue 5): in FREE flight the unoptimized default beat pitches the trunk "
+    "by tens of degrees within its first upstroke: the pitch reaction of folding elbows and wrists at high dihedral "
+    "(no aero, no gravity: eagle pitch -30..+14 deg over one beat) and the aerodynamic pitching moment (the centre of "
+    "pressure lies ~12 cm behind the eagle's COM; the tethered default beat has a 2.0 N m mean nose-down moment). "
+    "Beats that hold the attitude are what §5's E_r makes the annealing find. strict: this flags the day it passes.",
 )
 @pytest.mark.parametrize("name", BIRDS)
-def test_default_beat_lift_of_the_order_of_weight(name, compiled):
+def test_default_beat_free_flight_lift_of_the_order_of_weight(name, compiled):
     sim = compiled[name]
     if isinstance(sim.feathers, ZeroFeathers):
         pytest.skip("no real feathers yet (workbench.feathers or the bird's [feathers] table missing)")
@@ -328,5 +350,25 @@ def test_default_beat_lift_of_the_order_of_weight(name, compiled):
     tr = sim.simulate(beat, start_state(sim, beat))
     weight = sim.skeleton.total_mass * 9.81
     ratio = tr.mean_aero_force()[2] / weight
-    print(f"{name}: mean vertical aero force / weight = {ratio:.3f}")
-    assert 0.2 < ratio < 5.0, ratio
+    pitch = numpy.degrees(tr.euler[:, 1])
+    print(f"{name}: free flight: mean vertical aero force / weight = {ratio:.3f}, trunk pitch {pitch.min():.0f}..{pitch.max():.0f} deg")
+    assert 0.2 < ratio < 5.0 and numpy.abs(pitch).max() < 30.0, (ratio, pitch.min(), pitch.max())
+
+
+@pytest.mark.parametrize("name", ["raven"])
+def test_aero_breakdown_adds_up_to_the_rollout_force(name, compiled):
+    sim = compiled[name]
+    if isinstance(sim.feathers, ZeroFeathers):
+        pytest.skip("no real feathers")
+    beat = sim.bird.default_wingbeat()
+    tr = sim.simulate(beat, start_state(sim, beat), duration=0.05, wind=Wind(constant=(0.0, 1.0, 0.5)))
+    ab = sim.aero_breakdown(tr, every=7)
+    assert ab.link_force.shape == (len(ab.times), sim.tree.n_bodies, 3)
+    assert ab.feather_lift.shape == (len(ab.times), len(sim.feathers.feather_names), 3)
+    numpy.testing.assert_allclose(ab.total, tr.aero_force[::7], rtol=1e-9, atol=1e-9 * sim.skeleton.total_mass)
+    numpy.testing.assert_allclose((ab.feather_lift + ab.feather_drag).sum(axis=1), ab.total, rtol=1e-9, atol=1e-12)
+    # Links without feathers carry nothing; a wing's hand carries its primaries.
+    hand = ab.link_names.index("hand_left")
+    assert numpy.abs(ab.link_force[:, 0]).max() == 0.0 and numpy.abs(ab.link_force[:, hand]).max() > 0.0
+    with pytest.raises(ParameterError, match="every"):
+        sim.aero_breakdown(tr, every=0)

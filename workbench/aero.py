@@ -408,13 +408,57 @@ def segment_forces(v_air, n, area, scale, rho, cl, cd):
     for value, name in ((area, "area"), (scale, "scale")):
         _check_nonnegative(value, name)
     _check_nonnegative(rho, "rho", strict=True)
-    theta = angle_of_attack(v_air, n)
-    lift_dir, drag_dir = lift_drag_directions(v_air, n)
-    # |v|² directly: no square root, so no NaN derivative at v = 0.
-    dynamic_force = 0.5 * rho * _per_row(scale, theta) * _per_row(area, theta) * np.dot(v_air, v_air)
-    f_lift = np.scale(dynamic_force * cl(theta), lift_dir)
-    f_drag = np.scale(dynamic_force * cd(theta), drag_dir)
-    return f_lift, f_drag
+    n_hat, _ = np.safe_normalize(n)
+    theta_like = np.dot(v_air, n_hat)
+    half_rho_sa = 0.5 * rho * _per_row(scale, theta_like) * _per_row(area, theta_like)
+    lift, drag, _ = forces_from_components(np.components(v_air), np.components(n_hat), half_rho_sa, cl, cd)
+    return np.vector(*lift), np.vector(*drag)
+
+
+def forces_from_components(v_air, n_hat, half_rho_sa, cl, cd):
+    """Lift, drag and angle of attack (§4.4) from vector components: the kernel of :func:`segment_forces`.
+
+    With ``q = ½ ρ s a |v|²``: ``f_l = q c_l(θ) l`` and ``f_d = q c_d(θ) d``.
+    Written without normalizing twice: ``N = (v·v) n̂ - (v·n̂) v`` is
+    ``|v|² (n̂ - d (d·n̂))``, a positive multiple of
+    ``l = normalize(d × n̂) × d`` (:func:`lift_drag_directions`), and
+    ``|N| = |v| |v_t|``; so ``f_l = q c_l N / |N|``, ``f_d = ½ ρ s a c_d |v| v``
+    and ``θ = arctan2(v·n̂, |N| / |v|)`` (:func:`angle_of_attack`). No lift
+    where ``v ∥ n̂`` (``|N|² ≤ 10⁻²⁴ |v|⁴``), nothing at ``v = 0``, never NaN
+    (also in CasADi derivatives). The feathers (:mod:`workbench.feathers`)
+    call this per vane segment in their compiled step.
+
+    Parameters
+    ----------
+    v_air, n_hat : tuples (x, y, z) of floats, numpy arrays or CasADi scalars/columns
+        Air velocity relative to the segment (m/s) and its UNIT dorsal normal.
+    half_rho_sa : like one component
+        ``½ ρ s a`` (kg/m).
+    cl, cd : CoefficientCurve or callable
+
+    Returns
+    -------
+    lift, drag : tuples (x, y, z), N
+    theta : angle of attack, rad
+    """
+    vx, vy, vz = v_air
+    nx, ny, nz = n_hat
+    vv = vx * vx + vy * vy + vz * vz
+    vn = vx * nx + vy * ny + vz * nz
+    Nx, Ny, Nz = vv * nx - vn * vx, vv * ny - vn * vy, vv * nz - vn * vz
+    NN = Nx * Nx + Ny * Ny + Nz * Nz
+    moving = vv > 1e-300
+    lifting = NN > _PARALLEL_TINY * vv * vv
+    speed = np.where(moving, np.sqrt(np.where(moving, vv, 1.0)), 0.0)
+    N_len = np.where(lifting, np.sqrt(np.where(lifting, NN, 1.0)), 0.0)
+    v_t = np.where(moving, N_len / np.where(moving, speed, 1.0), 0.0)
+    # arctan2(0, 0) has a NaN derivative: feed it a harmless point at v = 0.
+    theta = np.where(moving, np.arctan2(np.where(moving, vn, 0.0), np.where(moving, v_t, 1.0)), 0.0)
+    lift_factor = np.where(lifting, half_rho_sa * cl(theta) * vv / np.where(lifting, N_len, 1.0), 0.0)
+    drag_factor = half_rho_sa * cd(theta) * speed
+    lift = (lift_factor * Nx, lift_factor * Ny, lift_factor * Nz)
+    drag = (drag_factor * vx, drag_factor * vy, drag_factor * vz)
+    return lift, drag, theta
 
 
 def segment_force_total(v_air, n, area, scale, rho, cl, cd):

@@ -93,7 +93,7 @@ log = logging.getLogger(__name__)
 CODE_VERSION = "compiled-1"
 """Part of every cache key: bump it when the chunk wrapper or the build recipe changes."""
 
-DEFAULT_FLAGS = ("-O1", "-ffp-contract=off")
+DEFAULT_FLAGS = ("-O1", "-fno-math-errno", "-ffp-contract=off")
 """C compiler flags for the chunk library (``-shared -fPIC`` are added).
 
 Measured with gcc 12 on a 20-DOF RK4 step of the ABA (25 000 SX
@@ -106,6 +106,9 @@ into MX calls of SX sub-functions.) No ``-march=native``: it gains nothing
 measurable and would tie cached libraries to one CPU. ``-ffp-contract=off``
 forbids fused multiply-adds (gcc's default on aarch64, and on x86-64 with
 ``-march``), so compiled and interpreted results stay equal to the last bit.
+``-fno-math-errno`` lets ``sqrt`` be the (correctly rounded, identical)
+hardware instruction instead of a libm call that may set ``errno``: the
+feather kernel ran 270 -> 195 ns per feather with it (gcc 12, eagle).
 """
 
 _LIB_SUFFIX = ".dll" if sys.platform == "win32" else ".so"

@@ -91,13 +91,13 @@ import casadi as _ca
 import numpy as _numpy
 
 from workbench import np
-from workbench.aero import AIR_DENSITY, overlap_scale, segment_forces, wing_area
+from workbench.aero import AIR_DENSITY, forces_from_components, overlap_scale, wing_area
 from workbench.birds import FEATHER_ROWS, Bird, FeatherParams
 from workbench.dynamics import forward_kinematics
 from workbench.errors import ParameterError
 from workbench.spatial import mm, rotation_about_axis, skew
 
-__all__ = ["ROW_LINKS", "ROW_LABELS", "FeatherModel", "FeatherGeometry", "build_feathers", "link_velocities", "wing_spread"]
+__all__ = ["ROW_LINKS", "ROW_LABELS", "FeatherModel", "FeatherGeometry", "SegmentLoads", "build_feathers", "link_velocities", "wing_spread"]
 
 #: The link each row hangs on (side-less).
 ROW_LINKS: Mapping[str, str] = MappingProxyType({"primaries": "hand", "secondaries": "forearm_2", "rectrices": "tail_2"})
@@ -193,6 +193,146 @@ def wing_spread(q, skeleton, side):
     return _smoothstep(0.5 * (parts[0] + parts[1]))
 
 
+# --- small vector algebra on component tuples -------------------------------------------
+#
+# A vector is a tuple (x, y, z) of numpy arrays (one entry per feather of a
+# group) or of CasADi scalars (one feather, inside the mapped step function):
+# the same kernel below then serves both evaluators.
+
+
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+def _mul(s, a):
+    return (s * a[0], s * a[1], s * a[2])
+
+
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _cross(a, b):
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+# --- per-feather constants --------------------------------------------------------------
+
+#: Columns of a group's constant table (:attr:`_Group.consts`), then ``k_1 .. k_K``,
+#: then, for twisting rows, :data:`_TWIST_CONSTANTS`.
+_CONSTANTS = ("root_x", "root_y", "root_z", "h", "area", "fan0", "fan1", "inc0", "inc1", "mirror_y", "lever", "inv_theta_ref")
+_TWIST_CONSTANTS = ("kt", "inv_psi_ref")
+
+
+class _Columns:
+    """Named access to a constant table: numpy (F, n) -> columns (F,); CasADi (n, 1) -> scalars."""
+
+    def __init__(self, c, K, twist):
+        names = _CONSTANTS + tuple(f"k_{j}" for j in range(K)) + (_TWIST_CONSTANTS if twist else ())
+        get = (lambda i: c[i]) if np.is_casadi(c) else (lambda i: c[:, i])
+        for i, name in enumerate(names):
+            setattr(self, name, get(i))
+        self.k = [getattr(self, f"k_{j}") for j in range(K)]
+
+
+def _column(x, j):
+    """Column ``j`` of a per-feather table: numpy (F, n) -> (F,); CasADi (n, 1) -> scalar."""
+    return x[j] if np.is_casadi(x) else x[:, j]
+
+
+# --- the feather kernel (§4): frame, bent segments, loads and state rates ---------------
+
+
+def _feather_frame(c, drive, psi):
+    """Shaft ``e``, vane normal ``nb``, outer side ``ob`` (link frame) and bend axis, before bending.
+
+    The fan angle ``φ = fan0 + fan1 * drive`` and the incidence
+    ``ι = inc0 + inc1 * drive`` (``drive``: the wing's spread σ, or the tail
+    spread for the rectrices), the twist ``ψ`` added to the incidence.
+    """
+    phi = c.fan0 + c.fan1 * drive
+    beta = c.inc0 + c.inc1 * drive + psi
+    cp, sp = np.cos(phi), np.sin(phi)
+    e = (-cp, c.mirror_y * sp, 0.0)
+    ox, oy = sp, c.mirror_y * cp  # outer side in the vane plane, before incidence/twist
+    cb, sb = np.cos(beta), np.sin(beta)
+    ob = (cb * ox, cb * oy, sb)
+    nb = (-sb * ox, -sb * oy, cb)
+    return e, nb, ob, _cross(e, nb)
+
+
+def _feather_segments(c, e, nb, ob, theta):
+    """Per vane segment: root, tip, aerodynamic centre and dorsal normal, bends cumulative (§4)."""
+    P = (c.root_x, c.root_y, c.root_z)
+    Theta = 0.0
+    out = []
+    for j in range(len(c.k)):
+        Theta = Theta + _column(theta, j)
+        cT, sT = np.cos(Theta), np.sin(Theta)
+        e_j = _add(_mul(cT, e), _mul(sT, nb))
+        n_j = _sub(_mul(cT, nb), _mul(sT, e))
+        tip = _add(P, _mul(c.h, e_j))
+        ac = _add(_add(P, _mul(0.5 * c.h, e_j)), _mul(c.lever, ob))
+        out.append((P, tip, ac, n_j))
+        P = tip
+    return out
+
+
+def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detail=False):
+    """One feather's unscaled aerodynamic load and spring torques (§4, §4.4); numpy: a whole group.
+
+    ``u``, ``w``: the link's origin velocity and angular velocity, ``wind_b``
+    the wind, all in the link frame. The forces are linear in the row's
+    overlap scale ``s`` (§4.4), which depends on every feather's tip, so they
+    are computed here for ``s = 1`` together with the tip, and scaled after
+    (:func:`_scaled`). Returns ``(tip, force, moment about the link origin,
+    load torques, spring torques)``: per bend ``j`` the aerodynamic moment
+    ``τ_j`` of segment ``j`` and all outboard of it about ``j``'s bend axis
+    and ``k_j (1 + (θ_j/θ_ref)²) θ_j``, then for a twisting feather the twist's
+    ``lever · Σ N`` and ``k_t (1 + (ψ/ψ_ref)²) ψ``. With ``detail``, per
+    segment ``(centre, lift, drag, θ)`` (unscaled, link frame).
+    """
+    e, nb, ob, axis = _feather_frame(c, drive, psi)
+    segs = _feather_segments(c, e, nb, ob, theta)
+    half_rho_a = 0.5 * rho * c.area
+    forces, moments, details = [], [], []
+    normal_sum = 0.0
+    for P, tip, ac, n_j in segs:
+        v_air = _sub(wind_b, _add(u, _cross(w, ac)))
+        lift, drag, aoa = forces_from_components(v_air, n_j, half_rho_a, cl, cd)
+        F = _add(lift, drag)
+        forces.append(F)
+        moments.append(_cross(ac, F))
+        if twist:
+            normal_sum = normal_sum + _dot(F, n_j)
+        if detail:
+            details.append((ac, lift, drag, aoa))
+    # Suffix sums: the load outboard of each segment's root bends it.
+    load, spring = [None] * len(segs), [None] * len(segs)
+    SF, SM = forces[-1], moments[-1]
+    for j in range(len(segs) - 1, -1, -1):
+        if j < len(segs) - 1:
+            SF, SM = _add(SF, forces[j]), _add(SM, moments[j])
+        load[j] = _dot(_sub(SM, _cross(segs[j][0], SF)), axis)
+        th = _column(theta, j)
+        r = th * c.inv_theta_ref
+        spring[j] = c.k[j] * (1.0 + r * r) * th
+    if twist:
+        r = psi * c.inv_psi_ref
+        load.append(c.lever * normal_sum)
+        spring.append(c.kt * (1.0 + r * r) * psi)
+    return segs[-1][1], SF, SM, load, spring, details
+
+
+def _rate(load, spring, scale, inv_damping):
+    """The massless, fully damped laws (§4): ``c θ̇ = s τ - k (1 + (θ/θ_ref)²) θ`` (twist alike)."""
+    return (scale * load - spring) * inv_damping
+
+
 # --- one row on one side ------------------------------------------------------------
 
 
@@ -232,9 +372,50 @@ class _Group:
         return len(self.lengths)
 
     @property
+    def twist(self) -> bool:
+        return self.twist_idx is not None
+
+    @property
     def areas(self) -> _numpy.ndarray:
         """Segment areas (F, K), m²."""
         return _numpy.repeat((self.widths * self.lengths / self.segments)[:, None], self.segments, axis=1)
+
+    @property
+    def consts(self) -> _numpy.ndarray:
+        """The kernel's constant table (F, n): :data:`_CONSTANTS`, ``k_j``, twist constants."""
+        F = self.count
+        full = lambda a: _numpy.broadcast_to(_numpy.asarray(a, dtype=float), (F,))  # noqa: E731
+        tail = self.row == "rectrices"
+        cols = [
+            self.roots[:, 0],
+            self.roots[:, 1],
+            self.roots[:, 2],
+            self.lengths / self.segments,
+            self.widths * self.lengths / self.segments,
+            full(0.0) if tail else self.fan_a,
+            self.fan_a if tail else self.fan_b - self.fan_a,  # the tail fans with the spread
+            self.inc_a,
+            self.inc_b - self.inc_a,
+            full(-1.0 if self.mirror else 1.0),
+            self.lever,
+            full(1.0 / self.theta_ref),
+        ]
+        cols += [self.k[:, j] for j in range(self.segments)]
+        if self.twist:
+            cols += [self.kt, full(1.0 / self.psi_ref)]
+        return _numpy.column_stack([full(col) for col in cols])
+
+    @property
+    def inv_damping(self) -> _numpy.ndarray:
+        """``1 / c`` per state (F, K [+ 1]): ``c = τ_b k_j`` per bend, ``τ_t k_t`` for the twist."""
+        inv = 1.0 / (self.tau_b * self.k)
+        if self.twist:
+            inv = _numpy.column_stack([inv, 1.0 / (self.tau_t * self.kt)])
+        return inv
+
+    def states(self, x):
+        """Bend angles (F, K) and twist (F,) or 0 of this group from a numpy state vector."""
+        return x[self.bend_idx], (x[self.twist_idx] if self.twist else 0.0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -278,6 +459,36 @@ class FeatherGeometry:
         return float(ys.max() - ys.min())
 
 
+@dataclasses.dataclass(frozen=True)
+class SegmentLoads:
+    """The aerodynamic load on every vane segment of one group at one state, world frame (numpy).
+
+    Attributes
+    ----------
+    centres : ndarray (F, K, 3)
+        Aerodynamic centres, m.
+    lift, drag : ndarray (F, K, 3)
+        Forces, N.
+    angle_of_attack : ndarray (F, K)
+        rad (§4.4).
+    """
+
+    centres: _numpy.ndarray
+    lift: _numpy.ndarray
+    drag: _numpy.ndarray
+    angle_of_attack: _numpy.ndarray
+
+    @property
+    def force(self) -> _numpy.ndarray:
+        """Lift + drag per segment (F, K, 3), N."""
+        return self.lift + self.drag
+
+    @property
+    def feather_force(self) -> _numpy.ndarray:
+        """Total force of each feather (F, 3), N."""
+        return self.force.sum(axis=1)
+
+
 class FeatherModel:
     """The flight feathers of a bird (§4): constants built once by :func:`build_feathers`.
 
@@ -288,6 +499,8 @@ class FeatherModel:
     state_names : tuple of str
         ``"primary_3_left.bend_1"`` (segment 1 = at the root), ``"primary_3_left.twist"``,
         ``"secondary_2_right.bend_3"``, ``"rectrix_1_left.bend_2"`` (rectrix 1 = central).
+    feather_names : tuple of str
+        ``"primary_3_left"``, ... in group order (:attr:`groups`), feathers in order within each.
     feather_count, segment_count : Mapping[str, int]
         Per row (``"primaries"``, ``"secondaries"``: per wing; ``"rectrices"``: the whole tail).
     n_segments : int
@@ -307,11 +520,13 @@ class FeatherModel:
         self.feather_count = MappingProxyType({row: params.row(row).count for row in FEATHER_ROWS})
         self.segment_count = MappingProxyType({row: params.row(row).count * params.segments for row in FEATHER_ROWS})
         self.n_segments = sum(g.count * g.segments for g in self.groups)
+        self.feather_names = tuple(f"{ROW_LABELS[g.row]}_{i + 1}_{g.side}" for g in self.groups for i in range(g.count))
         self.rho = AIR_DENSITY
         self._rows = {}  # row key -> groups (the tail's two halves form one row)
         for g in self.groups:
             key = "rectrices" if g.row == "rectrices" else g.name
             self._rows.setdefault(key, []).append(g)
+        self._casadi = None
 
     def __repr__(self) -> str:
         counts = ", ".join(f"{r} {n}" for r, n in self.feather_count.items())
@@ -321,47 +536,29 @@ class FeatherModel:
         """All bend and twist angles zero (unloaded feathers), (n_states,)."""
         return _numpy.zeros(self.n_states)
 
-    # -- geometry of one group in its link frame ---------------------------------------
+    # -- pieces shared by both evaluators ------------------------------------------------
 
-    def _fan(self, g, q, tail_spread, sym):
-        if g.row == "rectrices":
-            phi = _const(g.fan_a, sym) * tail_spread
-            return phi, 0.0 * phi
-        s = wing_spread(q, self.skeleton, g.side)
-        phi = _const(g.fan_a, sym) + _const(g.fan_b - g.fan_a, sym) * s
-        inc = _const(g.inc_a, sym) + _const(g.inc_b - g.inc_a, sym) * s
-        return phi, inc
+    def _drive(self, g, spreads, tail_spread):
+        """What fans a group: its wing's spread σ, or the tail spread."""
+        return tail_spread if g.row == "rectrices" else spreads[g.side]
 
-    def _group_frames(self, g, q, tail_spread, x, sym):
-        """Per segment j: root P_j, tip, aerodynamic centre, dorsal normal; the bend axis and outer side."""
-        phi, inc = self._fan(g, q, tail_spread, sym)
-        c, s = np.cos(phi), np.sin(phi)
-        my = -1.0 if g.mirror else 1.0
-        zero = 0.0 * c
-        e = np.vector(-c, my * s, zero)
-        ox, oy = s, my * c  # outer side in the vane plane, before incidence/twist
-        beta = inc
-        if g.twist_idx is not None:
-            beta = beta + _take(x, g.twist_idx, sym)
-        cb, sb = np.cos(beta), np.sin(beta)
-        ob = np.vector(cb * ox, cb * oy, sb)
-        nb = np.vector(-sb * ox, -sb * oy, cb)
-        axis = np.cross(e, nb)
-        h = _const(g.lengths / g.segments, sym)
-        lever = _const(g.lever, sym)
-        P = _const(g.roots, sym)
-        Theta = 0.0
-        out = []
-        for j in range(g.segments):
-            Theta = Theta + _take(x, g.bend_idx[:, j], sym)
-            cT, sT = np.cos(Theta), np.sin(Theta)
-            e_j = np.scale(cT, e) + np.scale(sT, nb)
-            n_j = np.scale(cT, nb) - np.scale(sT, e)
-            tip = P + np.scale(h, e_j)
-            ac = P + np.scale(0.5 * h, e_j) + np.scale(lever, ob)
-            out.append((P, tip, ac, n_j))
-            P = tip
-        return out, axis, ob
+    def _row_scale(self, key, tips):
+        """Overlap scale of a row (§4.4, Figure 7) from its groups' tips ``{group name: (F, 3)}``."""
+        gs = self._rows[key]
+        roots = [g.roots for g in gs]
+        tips = [tips[g.name] for g in gs]
+        sym = any(np.is_casadi(t) for t in tips)
+        if len(gs) == 2:  # the tail: left half outer -> centre, then right half centre -> outer
+            flip = _numpy.arange(gs[0].count)[::-1].tolist()
+            roots = [roots[0][flip, :], roots[1]]
+            tips = [tips[0][flip, :], tips[1]]
+        total = float(sum(g.areas.sum() for g in gs))
+        if sym:
+            return overlap_scale(_ca.vertcat(*[_ca.DM(r) for r in roots]), _ca.vertcat(*tips), total)
+        return overlap_scale(_numpy.concatenate(roots), _numpy.concatenate(tips), total)
+
+    def _row_of(self, g):
+        return "rectrices" if g.row == "rectrices" else g.name
 
     # -- the interface --------------------------------------------------------------------
 
@@ -383,132 +580,219 @@ class FeatherModel:
 
         Returns
         -------
-        f_ext : (n_bodies, 6) numpy or CasADi SX
+        f_ext : (n_bodies, 6) numpy or CasADi
             Per body ``[force; moment]`` in its frame, moment about its origin
             (zero rows for bodies without feathers).
         feather_rate : (n_states,) numpy or CasADi column
             ``d(feather_state)/dt`` of the first-order bend and twist laws.
+
+        On CasADi input this calls :meth:`casadi_function` (the kernel mapped
+        over the feathers), so it works on ``SX`` and ``MX`` alike.
         """
         sym = np.is_casadi(q, v, tail_spread, feather_state, wind_w)
         tree = self.skeleton.tree
         if sym:
             to_col = lambda a: a if np.is_casadi(a) else _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
-            q, v, x, wind = (to_col(a) for a in (q, v, feather_state, wind_w))
+            q, v, x, wind, s = (to_col(a) for a in (q, v, feather_state, wind_w, tail_spread))
             q, v, x, wind = (a if a.shape[1] == 1 else a.T for a in (q, v, x, wind))
-            if np.is_casadi(tail_spread) and tail_spread.numel() != 1:
-                raise ParameterError("tail_spread", tail_spread.shape, "a scalar")
+            if s.numel() != 1:
+                raise ParameterError("tail_spread", s.shape, "a scalar")
+            args = (q, v, s, x, wind)
         else:
             q = _numpy.asarray(q, dtype=float).reshape(-1)
             v = _numpy.asarray(v, dtype=float).reshape(-1)
             x = _numpy.asarray(feather_state, dtype=float).reshape(-1)
             wind = _numpy.asarray(wind_w, dtype=float).reshape(-1)
-            tail_spread = float(tail_spread)
         for name, a, n in (("q", q, tree.nq), ("v", v, tree.nv), ("feather_state", x, self.n_states), ("wind_w", wind, 3)):
             size = a.numel() if sym else a.size
             if size != n:
                 raise ParameterError(f"{name}.shape", a.shape, f"{n} entries")
-
-        R, _ = forward_kinematics(tree, q)
-        twists = link_velocities(tree, q, v)
-        frames = {g.name: self._group_frames(g, q, tail_spread, x, sym) for g in self.groups}
-
-        # Overlap scale per row from the current roots and tips (§4.4, Figure 7).
-        scales = {}
-        for key, gs in self._rows.items():
-            roots = [frames[g.name][0][0][0] for g in gs]
-            tips = [frames[g.name][0][-1][1] for g in gs]
-            if len(gs) == 2:  # the tail: left half outer -> centre, then right half centre -> outer
-                flip = _numpy.arange(gs[0].count)[::-1].tolist()
-                roots = [roots[0][flip, :], roots[1]]
-                tips = [tips[0][flip, :], tips[1]]
-            total = float(sum(g.areas.sum() for g in gs))
-            scales[key] = overlap_scale(_vstack(roots, sym), _vstack(tips, sym), total)
-
-        wrench = {}
-        rate_parts, rate_index = [], []
-        for g in self.groups:
-            segs, axis, ob = frames[g.name]
-            scale = scales["rectrices" if g.row == "rectrices" else g.name]
-            u, w = twists[g.body]
-            ux, uy, uz = _entries3(u)
-            wx, wy, wz = _entries3(w)
-            wb = mm(R[g.body].T, wind)
-            bx, by, bz = _entries3(wb)
-            area = _const(g.areas[:, 0], sym)
-            forces, moments = [], []
-            normal_sum = 0.0
-            for P, tip, ac, n_j in segs:
-                ax_, ay_, az_ = np.components(ac)
-                v_air = np.vector(
-                    bx - (ux + wy * az_ - wz * ay_),
-                    by - (uy + wz * ax_ - wx * az_),
-                    bz - (uz + wx * ay_ - wy * ax_),
-                )
-                fl, fd = segment_forces(v_air, n_j, area, scale, self.rho, self.bird.lift, self.bird.drag)
-                F = fl + fd
-                forces.append(F)
-                moments.append(np.cross(ac, F))
-                normal_sum = normal_sum + np.dot(F, n_j)
-            # Suffix sums: the load outboard of each segment's root.
-            SF, SM = forces[-1], moments[-1]
-            k = g.k
-            for j in range(g.segments - 1, -1, -1):
-                if j < g.segments - 1:
-                    SF, SM = SF + forces[j], SM + moments[j]
-                P = segs[j][0]
-                tau = np.dot(SM - np.cross(P, SF), axis)
-                theta = _take(x, g.bend_idx[:, j], sym)
-                kj = _const(k[:, j], sym)
-                stiff = kj * (1.0 + (theta / g.theta_ref) ** 2) * theta
-                rate_parts.append((tau - stiff) / (g.tau_b * kj))
-                rate_index.append(g.bend_idx[:, j])
-            if g.twist_idx is not None:
-                psi = _take(x, g.twist_idx, sym)
-                kt = _const(g.kt, sym)
-                tau_t = _const(g.lever, sym) * normal_sum
-                rate_parts.append((tau_t - kt * (1.0 + (psi / g.psi_ref) ** 2) * psi) / (g.tau_t * kt))
-                rate_index.append(g.twist_idx)
-            f_sum = _colsum(_vstack(forces, sym), sym)
-            m_sum = _colsum(_vstack(moments, sym), sym)
-            if g.body in wrench:
-                f0, m0 = wrench[g.body]
-                f_sum, m_sum = f0 + f_sum, m0 + m_sum
-            wrench[g.body] = (f_sum, m_sum)
-
-        order = _numpy.argsort(_numpy.concatenate(rate_index))
         if sym:
-            rates = _ca.vertcat(*rate_parts)[order.tolist()]
-            rows = []
-            for i in range(tree.n_bodies):
-                if i in wrench:
-                    f, m = wrench[i]
-                    rows.append(_ca.horzcat(f, m))
-                else:
-                    rows.append(_ca.DM.zeros(1, 6))
-            return _ca.vertcat(*rows), rates
-        rates = _numpy.concatenate([_numpy.reshape(r, -1) for r in rate_parts])[order]
+            fext, rates = self.casadi_function()(*args)
+            return fext, rates
+        loads = self._numpy_loads(q, v, float(tail_spread), x, wind)
         f_ext = _numpy.zeros((tree.n_bodies, 6))
-        for i, (f, m) in wrench.items():
-            f_ext[i, :3], f_ext[i, 3:] = f, m
+        rates = _numpy.zeros(self.n_states)
+        for g, scale, (_, force, moment, load, spring, _) in loads:
+            f_ext[g.body, :3] += scale * _numpy.sum(_numpy.stack(force, -1), axis=0)
+            f_ext[g.body, 3:] += scale * _numpy.sum(_numpy.stack(moment, -1), axis=0)
+            rate = _rate(_numpy.stack(load, -1), _numpy.stack(spring, -1), scale, g.inv_damping)
+            rates[g.bend_idx] = rate[:, : g.segments]
+            if g.twist:
+                rates[g.twist_idx] = rate[:, -1]
         return f_ext, rates
+
+    def _kinematics(self, q, v, wind):
+        """Per carrying body: link velocity, angular velocity, wind (link frame); rotations; spreads."""
+        tree = self.skeleton.tree
+        R, p = forward_kinematics(tree, q)
+        twists = link_velocities(tree, q, v)
+        spreads = {side: wing_spread(q, self.skeleton, side) for side in _SIDES}
+        return R, p, twists, spreads
+
+    def _numpy_loads(self, q, v, tail_spread, x, wind, detail=False):
+        """Per group ``(group, overlap scale, kernel result)`` (numpy: the kernel on whole groups)."""
+        R, p, twists, spreads = self._kinematics(q, v, wind)
+        results = []
+        for g in self.groups:
+            c = _Columns(g.consts, g.segments, g.twist)
+            theta, psi = g.states(x)
+            u, w = twists[g.body]
+            wind_b = tuple(_numpy.asarray(R[g.body]).T @ wind)
+            drive = self._drive(g, spreads, tail_spread)
+            results.append(_feather_loads(c, drive, theta, psi, tuple(u), tuple(w), wind_b, self.rho, self.bird.lift, self.bird.drag, g.twist, detail))
+        tips = {g.name: _numpy.stack(_numpy.broadcast_arrays(*res[0]), -1) for g, res in zip(self.groups, results)}
+        scales = {key: self._row_scale(key, tips) for key in self._rows}
+        out = [(g, scales[self._row_of(g)], res) for g, res in zip(self.groups, results)]
+        return (out, R, p) if detail else out
+
+    def segment_loads(self, q, v, tail_spread, feather_state, wind_w) -> Mapping[str, SegmentLoads]:
+        """Lift, drag, centre and angle of attack of every vane segment, world frame (numpy), per group.
+
+        The same kernel as :meth:`wrenches` (the per-segment terms it sums),
+        rotated to the world: for plots of lift and drag per feather.
+        Keys: ``"primaries_left"``, ..., ``"rectrices_right"``.
+        """
+        q = _numpy.asarray(q, dtype=float).reshape(-1)
+        v = _numpy.asarray(v, dtype=float).reshape(-1)
+        x = _numpy.asarray(feather_state, dtype=float).reshape(-1)
+        wind = _numpy.asarray(wind_w, dtype=float).reshape(-1)
+        if x.size != self.n_states:
+            raise ParameterError("feather_state.shape", x.shape, f"{self.n_states} entries")
+        loads, R, p = self._numpy_loads(q, v, float(tail_spread), x, wind, detail=True)
+        out = {}
+        for g, scale, (_, _, _, _, _, details) in loads:
+            Rb, pb = _numpy.asarray(R[g.body]), _numpy.asarray(p[g.body]).reshape(3)
+            stack = lambda vecs: _numpy.stack([_numpy.stack(vec, -1) for vec in vecs], axis=1)  # (F, K, 3)  # noqa: E731
+            centres = stack([d[0] for d in details]) @ Rb.T + pb
+            lift = scale * stack([d[1] for d in details]) @ Rb.T
+            drag = scale * stack([d[2] for d in details]) @ Rb.T
+            aoa = _numpy.stack([_numpy.broadcast_to(d[3], (g.count,)) for d in details], axis=1)
+            out[g.name] = SegmentLoads(centres, lift, drag, aoa)
+        return MappingProxyType(out)
+
+    # -- the traced kernel -----------------------------------------------------------------
+
+    def casadi_function(self) -> _ca.Function:
+        """``aero(q, v, tail_spread, feather_state, wind_w) -> (f_ext, feather_rate)`` as a CasADi MX Function.
+
+        The kernel of one feather (:func:`_feather_loads`, the same code the
+        numpy path runs on whole groups) is an SX function **mapped** over the
+        feathers (``Function.map``, a loop in generated C): the compiled step
+        stays small, compiles in seconds and runs from the instruction cache.
+        The tips for the overlap scale are a second, smaller mapped kernel.
+        Built once per model.
+        """
+        if self._casadi is None:
+            self._casadi = self._build_casadi()
+        return self._casadi
+
+    def _kernel_function(self, twist):
+        """The SX function of one feather: :func:`_feather_loads`."""
+        SX, K = _ca.SX, self.segments
+        n_c = len(_CONSTANTS) + K + (len(_TWIST_CONSTANTS) if twist else 0)
+        c_s, d_s, th_s, psi_s = SX.sym("c", n_c), SX.sym("drive"), SX.sym("theta", K), SX.sym("psi")
+        u_s, w_s, wb_s = SX.sym("u", 3), SX.sym("w", 3), SX.sym("wind_b", 3)
+        comp = lambda a: (a[0], a[1], a[2])  # noqa: E731
+        tip, F, M, load, spring, _ = _feather_loads(
+            _Columns(c_s, K, twist), d_s, th_s, psi_s if twist else 0.0, comp(u_s), comp(w_s), comp(wb_s), self.rho, self.bird.lift, self.bird.drag, twist
+        )
+        outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring)]
+        return _ca.Function("feather_load", [c_s, d_s, th_s, psi_s, u_s, w_s, wb_s], outs)
+
+    def _build_casadi(self):
+        MX, tree, K = _ca.MX, self.skeleton.tree, self.segments
+        bodies = sorted({g.body for g in self.groups})
+        slot = {b: 9 * i for i, b in enumerate(bodies)}
+        # Link kinematics (SX): per carrying body u, w, wind in its frame; the wings' spreads.
+        q_s, v_s, w_s = _ca.SX.sym("q", tree.nq), _ca.SX.sym("v", tree.nv), _ca.SX.sym("wind", 3)
+        R, _, twists, spreads = self._kinematics(q_s, v_s, w_s)
+        kin_out = []
+        for b in bodies:
+            u, w = twists[b]
+            kin_out += [u, w, mm(R[b].T, w_s)]
+        kin_fn = _ca.Function("feather_kinematics", [q_s, v_s, w_s], [_ca.vertcat(*kin_out), _ca.vertcat(spreads["left"], spreads["right"])])
+
+        Q, V, S, X, W = MX.sym("q", tree.nq), MX.sym("v", tree.nv), MX.sym("s"), MX.sym("f", self.n_states), MX.sym("wind", 3)
+        kin, spread = kin_fn(Q, V, W)
+        drives = _ca.vertcat(spread, S)  # left, right, tail
+        row_keys = list(self._rows)
+
+        # One mapped kernel call per kind (twisting primaries, the rest): a loop in C.
+        kinds = []
+        for twist in (True, False):
+            gs = [g for g in self.groups if g.twist == twist]
+            if not gs:
+                continue
+            n = sum(g.count for g in gs)
+            per = lambda f: [f(g) for g in gs for _ in range(g.count)]  # noqa: E731
+            C = _ca.DM(_numpy.concatenate([g.consts for g in gs]).T)
+            D = _ca.reshape(drives[per(lambda g: 2 if g.row == "rectrices" else _SIDES.index(g.side))], 1, n)
+            theta_idx = _numpy.concatenate([g.bend_idx for g in gs]).T  # (K, n)
+            TH = _ca.reshape(X[theta_idx.ravel(order="F").tolist()], K, n)
+            PSI = _ca.reshape(X[_numpy.concatenate([g.twist_idx for g in gs]).tolist()], 1, n) if twist else MX.zeros(1, n)
+            kin_cols = [_ca.reshape(kin[[slot[b] + off + i for b in per(lambda g: g.body) for i in range(3)]], 3, n) for off in (0, 3, 6)]
+            outs = self._kernel_function(twist).map(n, "serial")(C, D, TH, PSI, *kin_cols)
+            kinds.append((twist, gs, n, outs))
+
+        # The overlap scale of each row from its feathers' tips (§4.4, Figure 7): one SX function.
+        tip_syms, tips = [], {}
+        for _, gs, n, _ in kinds:
+            T = _ca.SX.sym("tips", 3, n)
+            tip_syms.append(T)
+            start = 0
+            for g in gs:
+                tips[g.name] = T[:, start : start + g.count].T
+                start += g.count
+        scale_fn = _ca.Function("overlap_scales", tip_syms, [_ca.vertcat(*[self._row_scale(key, tips) for key in row_keys])])
+        scales = scale_fn(*[outs[0] for _, _, _, outs in kinds])
+
+        F_parts, M_parts, rate_parts, rate_index, owners = [], [], [], [], []
+        for twist, gs, n, (_, Fu, Mu, load, spring) in kinds:
+            per = [g for g in gs for _ in range(g.count)]
+            scale = _ca.reshape(scales[[row_keys.index(self._row_of(g)) for g in per]], 1, n)
+            F_parts.append(Fu * _ca.repmat(scale, 3, 1))
+            M_parts.append(Mu * _ca.repmat(scale, 3, 1))
+            inv = _ca.DM(_numpy.concatenate([g.inv_damping for g in gs]).T)
+            rate_parts.append(_ca.vec(_rate(load, spring, _ca.repmat(scale, load.shape[0], 1), inv)))
+            idx = [_numpy.concatenate([g.bend_idx[i], [g.twist_idx[i]] if twist else []]) for g in gs for i in range(g.count)]
+            rate_index.append(_numpy.concatenate(idx).astype(int))
+            owners += [g.body for g in per]
+        # Per-link sums: a constant 0/1 matrix (feathers -> bodies).
+        S_mat = _numpy.zeros((len(owners), tree.n_bodies))
+        S_mat[_numpy.arange(len(owners)), owners] = 1.0
+        S_dm = _ca.sparsify(_ca.DM(S_mat))
+        f_ext = _ca.horzcat(_ca.mtimes(_ca.horzcat(*F_parts), S_dm).T, _ca.mtimes(_ca.horzcat(*M_parts), S_dm).T)
+        order = _numpy.argsort(_numpy.concatenate(rate_index))
+        rates = _ca.vertcat(*rate_parts)[order.tolist()]
+        return _ca.Function(
+            "feather_wrenches", [Q, V, S, X, W], [f_ext, rates], ["q", "v", "tail_spread", "feather_state", "wind_w"], ["f_ext", "feather_rate"]
+        )
 
     def geometry(self, q, tail_spread, feather_state) -> FeatherGeometry:
         """World-frame feather geometry at a state (numpy): segment corners, roots, tips, row areas."""
         q = _numpy.asarray(q, dtype=float).reshape(-1)
         x = _numpy.asarray(feather_state, dtype=float).reshape(-1)
         R, p = forward_kinematics(self.skeleton.tree, q)
+        spreads = {side: wing_spread(q, self.skeleton, side) for side in _SIDES}
         corners, roots, tips, shafts = {}, {}, {}, {}
         for g in self.groups:
-            segs, axis, ob = self._group_frames(g, q, float(tail_spread), x, False)
-            Rb, pb = _numpy.asarray(R[g.body]), _numpy.asarray(p[g.body])
+            c = _Columns(g.consts, g.segments, g.twist)
+            theta, psi = g.states(x)
+            e, nb, ob, _ = _feather_frame(c, self._drive(g, spreads, float(tail_spread)), psi)
+            segs = _feather_segments(c, e, nb, ob, theta)
+            Rb, pb = _numpy.asarray(R[g.body]), _numpy.asarray(p[g.body]).reshape(3)
             world = lambda a: a @ Rb.T + pb  # noqa: E731
+            vec = lambda t: _numpy.stack(_numpy.broadcast_arrays(*t), -1)  # noqa: E731
+            obv = vec(ob)
             w_out = (g.widths * g.outer)[:, None]
             w_in = (g.widths * (1.0 - g.outer))[:, None]
             cs = []
             for P, tip, ac, n_j in segs:
-                cs.append(_numpy.stack([P + w_out * ob, tip + w_out * ob, tip - w_in * ob, P - w_in * ob], axis=1))
+                P, tip = vec(P), vec(tip)
+                cs.append(_numpy.stack([P + w_out * obv, tip + w_out * obv, tip - w_in * obv, P - w_in * obv], axis=1))
             corners[g.name] = world(_numpy.stack(cs, axis=1))
-            shafts[g.name] = world(_numpy.stack([segs[0][0]] + [s[1] for s in segs], axis=1))
+            shafts[g.name] = world(_numpy.stack([vec(segs[0][0])] + [vec(s[1]) for s in segs], axis=1))
             roots[g.name] = shafts[g.name][:, 0]
             tips[g.name] = shafts[g.name][:, -1]
         areas, scales = {}, {}
@@ -525,9 +809,9 @@ class FeatherModel:
 
     def feather_jacobian(self, q, v, tail_spread, feather_state, wind_w) -> _numpy.ndarray:
         """d(feather_rate)/d(feather_state) at a numeric state (exact, via CasADi), (n_states, n_states), 1/s."""
-        x_s = _ca.SX.sym("x", self.n_states)
+        x_s = _ca.MX.sym("x", self.n_states)
         f = lambda a: _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
-        _, rate = self.wrenches(f(q), f(v), float(tail_spread), x_s, f(wind_w))
+        _, rate = self.casadi_function()(f(q), f(v), float(tail_spread), x_s, f(wind_w))
         jac = _ca.Function("feather_jacobian", [x_s], [_ca.jacobian(rate, x_s)])
         return _numpy.asarray(jac(_numpy.asarray(feather_state, dtype=float)))
 

@@ -70,6 +70,8 @@ __all__ = [
     "Gust",
     "Wind",
     "Trajectory",
+    "AeroBreakdown",
+    "TetheredBeat",
     "Simulator",
     "build",
     "beat_parameters",
@@ -293,12 +295,15 @@ class Trajectory:
     names : tuple of str (n_x,)
     aero_force : ndarray (n, 3)
         Total aerodynamic force on the bird (world, N) at the start of each step.
+    wind : ndarray (n, 3), optional
+        The wind (world, m/s) each step was taken in.
     """
 
     times: _numpy.ndarray
     states: _numpy.ndarray
     names: tuple
     aero_force: _numpy.ndarray
+    wind: _numpy.ndarray | None = None
 
     def __getitem__(self, name):
         """The time series of one state entry by name (``traj["elbow_bend_left"]``)."""
@@ -366,6 +371,77 @@ class Trajectory:
     def mean_aero_force(self):
         """Time average of the aerodynamic force over the rollout, world (3,), N."""
         return self.aero_force.mean(axis=0)
+
+
+@dataclasses.dataclass(frozen=True)
+class AeroBreakdown:
+    """Aerodynamic forces along a rollout, per link and per feather, world frame (:meth:`Simulator.aero_breakdown`).
+
+    Attributes
+    ----------
+    times : ndarray (m,)
+        The sampled steps' start times, s.
+    link_names : tuple of str (n_bodies,)
+    link_force : ndarray (m, n_bodies, 3)
+        Lift + drag of the feathers each link carries, N (zero for links without feathers).
+    feather_names : tuple of str (F,)
+        ``"primary_1_left"``, ... (:attr:`FeatherModel.feather_names`).
+    feather_lift, feather_drag : ndarray (m, F, 3)
+        Per feather, summed over its vane segments, N.
+    """
+
+    times: _numpy.ndarray
+    link_names: tuple
+    link_force: _numpy.ndarray
+    feather_names: tuple
+    feather_lift: _numpy.ndarray
+    feather_drag: _numpy.ndarray
+
+    @property
+    def total(self) -> _numpy.ndarray:
+        """The bird's total aerodynamic force (m, 3), N."""
+        return self.link_force.sum(axis=1)
+
+
+@dataclasses.dataclass(frozen=True)
+class TetheredBeat:
+    """One beat's aerodynamic force on a held bird (:meth:`Simulator.tethered_beat`), world frame.
+
+    Attributes
+    ----------
+    times : ndarray (n,)
+        Sample times within the beat, s.
+    force : ndarray (n, 3)
+        Total aerodynamic force, N.
+    moment : ndarray (n, 3)
+        Its moment about the bird's centre of mass, N m (``y`` > 0 pitches the nose down).
+    weight : float
+        The bird's weight, N.
+    speed, pitch : float
+        The stream speed (m/s) and trunk pitch (rad, nose up) it was held at.
+    """
+
+    times: _numpy.ndarray
+    force: _numpy.ndarray
+    moment: _numpy.ndarray
+    weight: float
+    speed: float
+    pitch: float
+
+    @property
+    def mean_force(self) -> _numpy.ndarray:
+        """Beat-averaged force (3,), N."""
+        return self.force.mean(axis=0)
+
+    @property
+    def mean_moment(self) -> _numpy.ndarray:
+        """Beat-averaged moment about the centre of mass (3,), N m."""
+        return self.moment.mean(axis=0)
+
+    @property
+    def lift_to_weight(self) -> float:
+        """Mean vertical force over the weight."""
+        return float(self.mean_force[2] / self.weight)
 
 
 # --- the simulator --------------------------------------------------------------------------
@@ -553,12 +629,21 @@ class Simulator:
         targets_fn = _ca.Function("targets", [p, t], [qs, qds])
 
         q, v, s, f, w = SX.sym("q", nq), SX.sym("v", nv), SX.sym("s"), SX.sym("f", nf), SX.sym("wind", 3)
-        fext, frate = self.feathers.wrenches(q, v, s, f, w)
-        fext = _ca.SX(fext) if not isinstance(fext, SX) else fext
-        frate = _ca.reshape(_ca.SX(frate), nf, 1) if nf else SX(0, 1)
-        aero_fn = _ca.Function("aero", [q, v, s, f, w], [fext, frate, self._world_force(q, fext)])
+        fe = SX.sym("fext", nb, 6)
+        world_fn = _ca.Function("world_force", [q, fe], [self._world_force(q, fe)])
+        if hasattr(self.feathers, "casadi_function"):
+            # The feather kernel mapped over the feathers (a loop in C, see FeatherModel.casadi_function).
+            MX = _ca.MX
+            qm, vm, sm, fm, wm = MX.sym("q", nq), MX.sym("v", nv), MX.sym("s"), MX.sym("f", nf), MX.sym("wind", 3)
+            fext, frate = self.feathers.casadi_function()(qm, vm, sm, fm, wm)
+            aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, world_fn(qm, fext)])
+        else:  # a stand-in model that only offers wrenches(): trace it in SX
+            fext, frate = self.feathers.wrenches(q, v, s, f, w)
+            fext = _ca.SX(fext) if not isinstance(fext, SX) else fext
+            frate = _ca.reshape(_ca.SX(frate), nf, 1) if nf else SX(0, 1)
+            aero_fn = _ca.Function("aero", [q, v, s, f, w], [fext, frate, world_fn(q, fext)])
 
-        tau, fe = SX.sym("tau", nv), SX.sym("fext", nb, 6)
+        tau = SX.sym("tau", nv)
         rhs_fn = _ca.Function("rhs", [q, v, tau, fe], [forward_dynamics(self.tree, q, v, tau, fe, self.gravity, self.armature)])
         config_fn = _ca.Function("config", [q, v], [integrate_configuration(q, v, self.dt)])
         qdot_fn = _ca.Function("qdot", [q, v], [configuration_derivative(q, v)])
@@ -574,6 +659,88 @@ class Simulator:
         X, P, T, U = _ca.MX.sym("x", self.n_x), _ca.MX.sym("p", N_P), _ca.MX.sym("t"), _ca.MX.sym("u", 3)
         x1, force = self._step_equations(X, P, T, U, fns)
         return _ca.Function("bird_step", [X, P, T, U], [x1, force], ["x", "p", "t", "u"], ["x_next", "aero_force"])
+
+    # -- looking inside a rollout (numpy) ---------------------------------------------------
+
+    def aero_breakdown(self, trajectory: Trajectory, every: int = 1) -> "AeroBreakdown":
+        """Aerodynamic force per link and lift/drag per feather along a rollout (numpy post-processing).
+
+        Re-evaluates the feather model (:meth:`FeatherModel.segment_loads`, the
+        kernel the rollout ran) at every ``every``-th step's state and wind;
+        all forces in the world frame. ``link_force`` summed over links is
+        ``trajectory.aero_force`` at those steps.
+        """
+        if not isinstance(trajectory, Trajectory) or trajectory.states.shape[1] != self.n_x:
+            raise ParameterError("trajectory", type(trajectory).__name__, f"a Trajectory of this simulator ({self.n_x} state entries)")
+        if not (isinstance(every, (int, _numpy.integer)) and every >= 1):
+            raise ParameterError("every", every, "an integer >= 1")
+        if not hasattr(self.feathers, "segment_loads"):
+            raise ParameterError("feathers", type(self.feathers).__name__, "a FeatherModel (segment_loads)")
+        n = len(trajectory.times) - 1
+        steps = _numpy.arange(0, n, int(every))
+        winds = trajectory.wind if trajectory.wind is not None else _numpy.zeros((n, 3))
+        groups = self.feathers.groups
+        names = self.feathers.feather_names
+        link_force = _numpy.zeros((len(steps), self.tree.n_bodies, 3))
+        lift = _numpy.zeros((len(steps), len(names), 3))
+        drag = _numpy.zeros_like(lift)
+        for i, k in enumerate(steps):
+            q, v, s, f = self._split(trajectory.states[k])
+            loads = self.feathers.segment_loads(q, v, s, f, winds[k])
+            start = 0
+            for g in groups:
+                load = loads[g.name]
+                lift[i, start : start + g.count] = load.lift.sum(axis=1)
+                drag[i, start : start + g.count] = load.drag.sum(axis=1)
+                link_force[i, g.body] += load.force.sum(axis=(0, 1))
+                start += g.count
+        link_names = tuple(b.name for b in self.tree.bodies)
+        return AeroBreakdown(trajectory.times[steps], link_names, link_force, names, lift, drag)
+
+    def tethered_beat(self, beat: WingbeatParams, speed=None, samples: int = 64, pitch: float = 0.0) -> "TetheredBeat":
+        """The aerodynamic force of a beat on a bird held in a steady stream ("tethered flight", §4.4).
+
+        The trunk is fixed at ``pitch`` (rad, nose up positive) in a stream of
+        ``speed`` (default the bird's cruise speed); the joints follow the
+        beat's PD targets exactly (``q*``, ``q̇*``, :func:`workbench.wingbeat.targets`);
+        the feathers are unloaded (massless and fast, they would add a small
+        relief). Evaluated at ``samples`` phases of one beat. This measures
+        what the wingbeat does to the air independently of how the free body
+        responds: the free bird's attitude changes within the beat (the PD
+        torques' reactions and the aerodynamic pitching moment) and changes
+        the forces with it.
+        """
+        if not isinstance(beat, WingbeatParams):
+            raise ParameterError("beat", beat, "a WingbeatParams")
+        if not (isinstance(samples, (int, _numpy.integer)) and samples >= 2):
+            raise ParameterError("samples", samples, "an integer >= 2")
+        speed = self.bird.reference.cruise_speed if speed is None else float(speed)
+        if not math.isfinite(speed):
+            raise ParameterError("speed", speed, "a finite airspeed (m/s)")
+        sk = self.skeleton
+        half = -0.5 * float(pitch)  # a rotation about +y by -pitch raises the nose (x forward, z up)
+        quat = (0.0, math.sin(half), 0.0, math.cos(half))
+        joints = [i for i, j in enumerate(sk.tree_joint) if j >= 0]
+        times = float(beat.duration) * _numpy.arange(samples) / samples
+        force = _numpy.zeros((samples, 3))
+        moment = _numpy.zeros((samples, 3))
+        x_f = self.feathers.initial_state()
+        for i, t in enumerate(times):
+            tg = targets(beat, float(t), self.bird.limits)
+            qa, qd = _numpy.asarray(tg.q, dtype=float).reshape(-1), _numpy.asarray(tg.qdot, dtype=float).reshape(-1)
+            q = _numpy.asarray(sk.configuration(qa, quaternion=quat), dtype=float).reshape(-1)
+            R, p = forward_kinematics(self.tree, q)
+            v = _numpy.zeros(self.tree.nv)
+            v[0:3] = _numpy.asarray(R[0]).T @ _numpy.array([speed, 0.0, 0.0])
+            v[6:] = qd[joints]
+            fext, _ = self.feathers.wrenches(q, v, qa[_TAIL_SPREAD], x_f, _numpy.zeros(3))
+            com = _numpy.asarray(sk.center_of_mass(q), dtype=float).reshape(3)
+            for b, (Rb, pb) in enumerate(zip(R, p)):
+                Rb, pb = _numpy.asarray(Rb), _numpy.asarray(pb).reshape(3)
+                f = Rb @ fext[b, :3]
+                force[i] += f
+                moment[i] += Rb @ fext[b, 3:] + _numpy.cross(pb - com, f)
+        return TetheredBeat(times, force, moment, sk.total_mass * float(_numpy.linalg.norm(self.gravity)), speed, float(pitch))
 
     # -- rollouts --------------------------------------------------------------------------
 
@@ -628,7 +795,7 @@ class Simulator:
         for k0, k1, p in segments:
             if k1 > k0:
                 self._run(states, forces, times, winds, k0, k1, p)
-        return Trajectory(times, states, self.names, forces)
+        return Trajectory(times, states, self.names, forces, winds)
 
     def _segments(self, beats, starts, t0, n_steps):
         """``(first step, end step, p)`` per beat pair; switches at mid-beat, outside every blend window."""
