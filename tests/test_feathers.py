@@ -15,6 +15,7 @@ import pytest
 
 from workbench.birds import available_birds, load_bird
 from workbench.dynamics import forward_dynamics, integrate_configuration
+from workbench.errors import ParameterError
 from workbench.feathers import build_feathers, link_velocities
 from workbench.skeleton import build_skeleton, neutral_state
 from workbench.wingbeat import CONTROLLED_DOFS
@@ -118,6 +119,39 @@ def test_numpy_and_casadi_agree(model):
         scale_r = max(1.0, numpy.abs(r_np).max())
         assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
         assert numpy.abs(numpy.asarray(r_ca).ravel() - r_np).max() <= 1e-12 * scale_r
+
+
+def test_segment_loads_add_up_to_the_wrenches(model):
+    """segment_loads (world, per segment) rotated back and summed per link is wrenches' f_ext."""
+    from workbench.dynamics import forward_kinematics
+
+    sk = model.skeleton
+    rng = numpy.random.default_rng(11)
+    q = _pose(model, seed=5)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / numpy.linalg.norm(quat)
+    v = rng.normal(size=sk.nv)
+    v[0] += 10.0
+    x = rng.normal(scale=0.05, size=model.n_states)
+    wind = rng.normal(scale=2.0, size=3)
+    f_ext, _ = model.wrenches(q, v, 0.6, x, wind)
+    loads = model.segment_loads(q, v, 0.6, x, wind)
+    R, p = forward_kinematics(sk.tree, q)
+    want = numpy.zeros_like(f_ext)
+    for g in model.groups:
+        load = loads[g.name]
+        assert load.lift.shape == (g.count, g.segments, 3) and load.angle_of_attack.shape == (g.count, g.segments)
+        Rb, pb = numpy.asarray(R[g.body]), numpy.asarray(p[g.body]).reshape(3)
+        force = load.force.reshape(-1, 3)
+        r = load.centres.reshape(-1, 3) - pb
+        want[g.body, :3] += Rb.T @ force.sum(axis=0)
+        want[g.body, 3:] += Rb.T @ numpy.cross(r, force).sum(axis=0)
+        # lift is perpendicular to the segment's air velocity, drag along it: lift . drag = 0
+        assert numpy.abs(numpy.einsum("fki,fki->fk", load.lift, load.drag)).max() <= 1e-9 * max(1.0, numpy.abs(load.force).max()) ** 2
+    numpy.testing.assert_allclose(want, f_ext, rtol=1e-10, atol=1e-12 * max(1.0, numpy.abs(f_ext).max()))
+    assert len(model.feather_names) == sum(g.count for g in model.groups)
+    with pytest.raises(ParameterError):
+        model.segment_loads(q, v, 0.6, x[:-1], wind)
 
 
 def test_link_velocities_match_finite_differences(model):
