@@ -53,7 +53,8 @@ CONTROLLED = wingbeat.CONTROLLED_DOFS
 #: Stability bound for an explicit step: each joint's PD natural frequency
 #: (about its effective inertia, everything else free) times the time step.
 #: RK4 is stable to |lambda dt| ~ 2.8 on both axes, semi-implicit Euler to
-#: omega dt = 2 for an undamped oscillator; 0.5 keeps a factor 4 on both, and
+#: omega dt = 2 (sqrt(1 + zeta^2) - zeta), 1.24 at the bundled birds' zeta = 0.5
+#: (2 only without damping): 0.5 keeps a factor 2.5 on it, 5.6 on RK4, and
 #: RK4's amplitude error per step below 1e-4.
 OMEGA_DT_MAX = 0.5
 #: Bound on the largest |eigenvalue| dt of the whole linearized PD-controlled

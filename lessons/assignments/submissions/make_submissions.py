@@ -271,6 +271,92 @@ INVALID_JSON = {
     "03-coefficient-curves": "empty (a save that failed)",
 }
 
+# --- 04: PD control of a joint and the bending of a feather -------------------------------------
+
+PD = _code("""
+def pd_torques(q, qdot, q_star, qdot_star, k1, k2):
+    return k1 * (np.asarray(q_star) - q) + k2 * (np.asarray(qdot_star) - qdot)
+""")
+MODE = _code("""
+def pd_mode(inertia, k1, k2):
+    return np.sqrt(k1 / inertia), k2 / (2 * np.sqrt(k1 * inertia))
+""")
+STEP = _code("""
+def largest_stable_step(inertia, k1, k2, integrator):
+    omega, zeta = pd_mode(inertia, k1, k2)
+    if integrator == "explicit_euler":
+        if zeta < 1:
+            return 2 * zeta / omega                     # |1 + lambda dt| = 1 for the complex roots
+        return 2 / (omega * (zeta + np.sqrt(zeta**2 - 1)))   # the faster real root
+    return 2 * (np.sqrt(1 + zeta**2) - zeta) / omega   # tr A = -(1 + det A)
+""")
+RATE = _code("""
+def bend_rate(theta, tau, k, c, theta_ref):
+    return (tau - k * (1 + (theta / theta_ref) ** 2) * theta) / c
+""")
+STEADY = _code("""
+def steady_bend(tau, k, theta_ref):
+    roots = np.roots([k / theta_ref**2, 0, k, -tau])
+    return float(roots[np.argmin(abs(roots.imag))].real)
+""")
+LIMIT = _code("""
+def bend_step_limit(theta, k, c, theta_ref):
+    k_eff = k * (1 + 3 * (theta / theta_ref) ** 2)   # d/dtheta of k (1 + (theta/theta_ref)^2) theta
+    return 2 * c / k_eff
+""")
+A4 = dict(pd_torques=PD, pd_mode=MODE, largest_stable_step=STEP, bend_rate=RATE, steady_bend=STEADY, bend_step_limit=LIMIT)
+
+SUBMISSIONS["04-pd-control-and-feather-bending"] = (A4, {
+    "pd-sign-flipped": {"pd_torques": _code("""
+        def pd_torques(q, qdot, q_star, qdot_star, k1, k2):
+            # the error is how far the joint is from its target
+            return k1 * (q - np.asarray(q_star)) + k2 * (qdot - np.asarray(qdot_star))
+        """)},
+    "pd-gains-swapped": {"pd_torques": _code("""
+        def pd_torques(q, qdot, q_star, qdot_star, k1, k2):
+            return k2 * (np.asarray(q_star) - q) + k1 * (np.asarray(qdot_star) - qdot)
+        """)},
+    "step-undamped-bound": {"largest_stable_step": STEP.replace(
+        "    return 2 * (np.sqrt(1 + zeta**2) - zeta) / omega   # tr A = -(1 + det A)",
+        "    return 2 / omega   # semi-implicit Euler is stable for omega dt < 2",
+    )},
+    "bend-no-stiffening": {"bend_rate": _code("""
+        def bend_rate(theta, tau, k, c, theta_ref):
+            return (tau - k * theta) / c
+        """)},
+    "steady-bend-degrees": {"steady_bend": _code("""
+        def steady_bend(tau, k, theta_ref):
+            roots = np.roots([k / theta_ref**2, 0, k, -tau])
+            return np.degrees(roots[np.argmin(abs(roots.imag))].real)   # the bird file gives angles in degrees
+        """)},
+    "step-limit-k-not-k-eff": {"bend_step_limit": _code("""
+        def bend_step_limit(theta, k, c, theta_ref):
+            return 2 * c / k   # explicit Euler: dt k / c < 2
+        """)},
+    "raises": {
+        "pd_torques": _code("""
+        def pd_torques(q, qdot, q_star, qdot_star, k1, k2):
+            tau = []
+            for i in range(len(q)):
+                tau[i] = k1[i] * (q_star[i] - q[i]) + k2[i] * (qdot_star[i] - qdot[i])   # IndexError: tau is empty
+            return np.array(tau)
+        """),
+        "bend_step_limit": "print(\"limit at 10 degrees:\", bend_step_limit(np.radians(10), 0.6, 0.006, np.radians(15)))   # called before it is defined\n\n" + LIMIT,
+    },
+    "loops-forever": {"steady_bend": _code("""
+        def steady_bend(tau, k, theta_ref):
+            # Newton's method from the linear spring's bend
+            theta = tau / k
+            residual = k * (1 + (theta / theta_ref) ** 2) * theta - tau
+            while abs(residual) > 1e-12 * abs(tau):
+                slope = k * (1 + 3 * (theta / theta_ref) ** 2)
+                theta = theta - residual / slope
+                # forgot: residual = k * (1 + (theta / theta_ref) ** 2) * theta - tau
+            return theta
+        """)},
+})
+INVALID_JSON["04-pd-control-and-feather-bending"] = "cut in half (an upload that stopped)"
+
 
 def fill(student_nb, answers: dict[str, str]):
     """The student notebook with the answer cell defining each function replaced by its source."""
