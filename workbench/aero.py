@@ -423,7 +423,7 @@ def forces_from_components(v_air, n_hat, half_rho_sa, cl, cd):
     ``|v|² (n̂ - d (d·n̂))``, a positive multiple of
     ``l = normalize(d × n̂) × d`` (:func:`lift_drag_directions`), and
     ``|N| = |v| |v_t|``; so ``f_l = q c_l N / |N|``, ``f_d = ½ ρ s a c_d |v| v``
-    and ``θ = arctan2(v·n̂, |N| / |v|)`` (:func:`angle_of_attack`). No lift
+    and ``θ = arctan(|v| (v·n̂) / |N|)`` (:func:`angle_of_attack`). No lift
     where ``v ∥ n̂`` (``|N|² ≤ 10⁻²⁴ |v|⁴``), nothing at ``v = 0``, never NaN
     (also in CasADi derivatives). The feathers (:mod:`workbench.feathers`)
     call this per vane segment in their compiled step.
@@ -451,9 +451,14 @@ def forces_from_components(v_air, n_hat, half_rho_sa, cl, cd):
     lifting = NN > _PARALLEL_TINY * vv * vv
     speed = np.where(moving, np.sqrt(np.where(moving, vv, 1.0)), 0.0)
     N_len = np.where(lifting, np.sqrt(np.where(lifting, NN, 1.0)), 0.0)
-    v_t = np.where(moving, N_len / np.where(moving, speed, 1.0), 0.0)
-    # arctan2(0, 0) has a NaN derivative: feed it a harmless point at v = 0.
-    theta = np.where(moving, np.arctan2(np.where(moving, vn, 0.0), np.where(moving, v_t, 1.0)), 0.0)
+    # θ = arctan(v·n̂ / |v_t|) with |v_t| = |N| / |v| (arctan of a quotient is about
+    # twice as fast as arctan2); ±π/2 where v ∥ n̂, 0 at v = 0. The where()s feed
+    # the unused branches harmless values, so no NaN derivative either.
+    theta = np.where(
+        lifting,
+        np.arctan(vn * speed / np.where(lifting, N_len, 1.0)),
+        np.where(moving, (0.5 * _numpy.pi) * np.sign(vn), 0.0),
+    )
     lift_factor = np.where(lifting, half_rho_sa * cl(theta) * vv / np.where(lifting, N_len, 1.0), 0.0)
     drag_factor = half_rho_sa * cd(theta) * speed
     lift = (lift_factor * Nx, lift_factor * Ny, lift_factor * Nz)
