@@ -16,6 +16,8 @@ dependencies:
   - matplotlib>=3.8
   - ipywidgets>=8.1
   - pyvista>=0.43
+  - imageio>=2.31         # animations: GIF
+  - imageio-ffmpeg>=0.4.9 # animations: MP4 (bundles ffmpeg)
   # lessons
   - jupyterlab>=4
   - ipykernel>=6

@@ -101,3 +101,19 @@ def test_viz_reexports_one_call_figures_lazily():
     result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert result.returncode == 0, result.stderr
     assert int(result.stdout) >= 10
+
+
+def test_both_readme_commands_install_the_system_packages_first():
+    """System packages come from the project's script, not by hand: EGL for off-screen pyvista, Chromium for the browser tests."""
+    main, tests = readme_command("Run the main job"), readme_command("Run the tests")
+    assert main.startswith("bash scripts/install-system.sh &&") and "workbench simulate" in main
+    assert tests.startswith("bash scripts/install-system.sh --browser &&")
+    script = (ROOT / "scripts" / "install-system.sh").read_text()
+    for package in ("libegl1", "libegl-mesa0", "libgl1-mesa-dri", "chromium", "fonts-dejavu-core"):
+        assert package in script, package
+    subprocess.run(["bash", "-n", str(ROOT / "scripts" / "install-system.sh")], check=True)
+    bad = subprocess.run(["bash", str(ROOT / "scripts" / "install-system.sh"), "--no-such-flag"], capture_output=True, text=True)
+    assert bad.returncode == 2 and "usage" in bad.stderr
+    # The old entry point still works and delegates to the script with --browser.
+    wrapper = (ROOT / "tests" / "browser" / "install-chromium.sh").read_text()
+    assert "scripts/install-system.sh\" --browser" in wrapper

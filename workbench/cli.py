@@ -1,20 +1,34 @@
-"""Command line: ``workbench figures --bird eagle --out results/eagle``.
+"""Command line: ``workbench simulate`` flies a bird, ``workbench figures`` draws the paper's building blocks.
 
-At this stage of the workbench the main job renders the paper's building-block
-figures for one bird: Figure 5 (composite functions, phase transform), the
-bird's default wingbeat as PD targets, Figure 6 (blending two beats) and
-Figure 8 (its lift and drag coefficients). The flight synthesis of later
-issues adds a ``fly`` command beside it.
+``workbench simulate --bird eagle --beats 6 --out results/eagle/flight``
+forward-simulates the bird's default wingbeat (Table 1) repeated ``--beats``
+times from cruise (§3, §4) and writes the trajectory (``.npz``), a
+``summary.json``, plots of the trunk's path and motion and of the joints
+against their PD targets, an animation with wing-tip trails (MP4 and a small
+GIF, Figure 9) and a still of the bird.
+
+``workbench figures --bird eagle --out results/eagle`` renders Figure 5
+(composite functions, phase transform), the bird's default wingbeat as PD
+targets, Figure 6 (blending two beats) and Figure 8 (lift and drag).
+
+Exit codes: 0 done; 2 bad input (a bird file, an option), with a one-line
+message; 3 the simulation diverged: the message names the DOF and the time,
+and everything up to the last good state is written.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import time
 from pathlib import Path
 
-from workbench.errors import WorkbenchError
+from workbench.errors import SimulationDiverged, WorkbenchError
+
+#: Format version of the files ``workbench simulate`` writes.
+FLIGHT_FORMAT_VERSION = 1
 
 
 def render_figures(bird_name: str, out_dir: Path) -> list[Path]:
@@ -66,19 +80,233 @@ def render_figures(bird_name: str, out_dir: Path) -> list[Path]:
     return written + [summary_path]
 
 
-def main(argv: list[str] | None = None) -> int:
+# --- workbench simulate ----------------------------------------------------------------
+
+
+def _say(message: str) -> None:
+    print(f"workbench: {message}", flush=True)
+
+
+def _partial_trajectory(sim, error: SimulationDiverged, times):
+    """The good part of a diverged rollout as a Trajectory; its aerodynamic force was not kept (NaN)."""
+    import numpy as np
+
+    from workbench.simulate import Trajectory
+
+    states = error.trajectory
+    n = len(states)
+    return Trajectory(times[:n], states, sim.names, np.full((max(n - 1, 0), 3), np.nan))
+
+
+def _mid_downstroke(beat, limits, dt):
+    """Time (s) in the first beat where the left wing's dihedral target falls fastest: the middle of the downstroke."""
+    import numpy as np
+
+    from workbench.wingbeat import CONTROLLED_DOFS, targets
+
+    t = np.arange(0.0, float(beat.duration), dt)
+    rate = np.asarray(targets(beat, t, limits).qdot)[CONTROLLED_DOFS.index("shoulder_dihedral_left")]
+    return float(t[int(np.argmin(np.broadcast_to(rate, t.shape)))])
+
+
+def flight_summary(sim, trajectory, beat, beats, timings, diverged=None) -> dict:
+    """The numbers of one flight (JSON-ready): what was flown and what came out.
+
+    ``mean_aero_force_over_weight`` is the time-averaged total aerodynamic force
+    (world) over the bird's weight: level flight needs about (0, 0, 1) on average.
+    """
+    import numpy as np
+
+    p = trajectory.position
+    weight = float(sim.skeleton.total_mass * np.linalg.norm(sim.gravity))
+    force = trajectory.aero_force
+    mean_force = force.mean(axis=0) if len(force) and np.all(np.isfinite(force)) else None
+    speed = np.linalg.norm(trajectory.velocity, axis=1)
+    pitch_up = -np.degrees(trajectory.euler[:, 1])
+    return {
+        "format_version": FLIGHT_FORMAT_VERSION,
+        "bird": sim.bird.name,
+        "bird_file": sim.bird.path,
+        "beats": beats,
+        "beat_duration_s": float(beat.duration),
+        "wingbeat": dict(zip(beat.names(), beat.to_vector().tolist())),
+        "mode": sim.mode,
+        "integrator": sim.integrator,
+        "dt_s": sim.dt,
+        "steps": int(len(trajectory.times) - 1),
+        "simulated_time_s": float(trajectory.times[-1] - trajectory.times[0]),
+        "wall_time_s": {k: round(v, 3) for k, v in timings.items()},
+        "mass_kg": float(sim.skeleton.total_mass),
+        "weight_n": weight,
+        "initial_speed_m_s": float(speed[0]),
+        "final_speed_m_s": float(speed[-1]),
+        "mean_aero_force_n": None if mean_force is None else mean_force.tolist(),
+        "mean_aero_force_over_weight": None if mean_force is None else (mean_force / weight).tolist(),
+        "distance_flown_m": float(np.linalg.norm(p[-1, :2] - p[0, :2])),
+        "altitude_change_m": float(p[-1, 2] - p[0, 2]),
+        "pitch_nose_up_deg": {"min": float(pitch_up.min()), "max": float(pitch_up.max()), "final": float(pitch_up[-1])},
+        "diverged": diverged,
+    }
+
+
+def fly(bird_name: str, beats: int, out_dir: Path, mode: str = "auto", dt: float | None = None, slowdown: float = 4.0) -> tuple[list[Path], bool]:
+    """Fly ``beats`` default wingbeats of a bird from cruise and write the results (see the module docstring).
+
+    Returns the files written and whether the flight went the whole way (False: it diverged).
+    """
+    from workbench.birds import load_bird
+    from workbench.errors import ParameterError
+    from workbench.viz import scene
+
+    if not (isinstance(beats, int) and beats >= 1):
+        raise ParameterError("--beats", beats, "a whole number of wingbeats >= 1")
+    if not (math.isfinite(slowdown) and slowdown > 0):
+        raise ParameterError("--slowdown", slowdown, "a positive factor")
+    bird = load_bird(bird_name)
+    beat = bird.default_wingbeat()
+    timings: dict[str, float] = {}
+    sim, trajectory, diverged = _rollout(bird, beat, beats, mode, dt, timings)
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    written = [_write_trajectory(out_dir / "trajectory.npz", trajectory, beat)]
+    start = time.perf_counter()
+    _say("plotting")
+    tips = scene.wingtip_paths(sim, trajectory, every=max(1, len(trajectory.times) // 600))  # about 600 points per path
+    written += _write_plots(out_dir, sim, trajectory, beat, tips)
+    timings["plots"] = time.perf_counter() - start
+    start = time.perf_counter()
+    still = min(int(round(_mid_downstroke(beat, bird.limits, sim.dt) / sim.dt)), len(trajectory.times) - 1)
+    written.append(scene.render_bird(sim, trajectory.states[still], out_dir / "bird.png", label=f"{bird.name}, t = {trajectory.times[still]:.3f} s"))
+    _say(f"rendering the animation ({len(trajectory.times)} states, {slowdown:g}x slower than real time)")
+    written.append(scene.animate_flight(sim, trajectory, out_dir / "flight.mp4", fps=30, slowdown=slowdown, trails=tips))
+    written.append(scene.animate_flight(sim, trajectory, out_dir / "flight.gif", fps=12, slowdown=slowdown / 2, window_size=(480, 272), trails=tips))
+    timings["render"] = time.perf_counter() - start
+
+    summary = flight_summary(sim, trajectory, beat, beats, timings, diverged)
+    summary["still_time_s"] = float(trajectory.times[still])
+    summary["files"] = [p.name for p in written] + ["summary.json"]
+    path = out_dir / "summary.json"
+    path.write_text(json.dumps(summary, indent=2) + "\n")
+    written.append(path)
+    ratio = summary["mean_aero_force_over_weight"]
+    lift = "n/a (diverged)" if ratio is None else f"{ratio[2]:+.2f}"
+    _say(
+        f"flew {summary['distance_flown_m']:.2f} m, altitude change {summary['altitude_change_m']:+.2f} m, "
+        f"mean vertical aero force / weight {lift}, final speed {summary['final_speed_m_s']:.2f} m/s"
+    )
+    return written, diverged is None
+
+
+def _rollout(bird, beat, beats, mode, dt, timings):
+    """Build the simulator and fly the beats from cruise: ``(sim, trajectory, diverged dict or None)``."""
+    import numpy as np
+
+    from workbench.simulate import build
+    from workbench.wingbeat import targets
+
+    note = " (a first compiled run spends a few minutes in gcc; cached afterwards)" if mode in ("auto", "compiled") else ""
+    _say(f"building the {bird.name} simulator, mode {mode}{note}")
+    start = time.perf_counter()
+    sim = build(bird, mode=mode, **({} if dt is None else {"dt": dt}))
+    timings["build"] = time.perf_counter() - start
+    duration = beats * float(beat.duration)
+    steps = int(round(duration / sim.dt))
+    _say(f"simulating {beats} default wingbeat(s) of {float(beat.duration):.4g} s: {duration:.4g} s, {steps} steps of {sim.dt:g} s ({sim.mode})")
+    x0 = sim.initial_state(angles=targets(beat, 0.0, bird.limits).q)  # cruise speed, on the beat's pattern
+    start = time.perf_counter()
+    diverged = None
+    try:
+        trajectory = sim.simulate([beat] * beats, x0=x0)
+    except SimulationDiverged as error:
+        trajectory = _partial_trajectory(sim, error, sim.dt * np.arange(steps + 1))
+        diverged = {"time_s": error.time, "step": error.step, "dof": error.name, "value": error.value, "bound": error.bound, "message": str(error)}
+        what = f"exceeds {error.bound:g}" if math.isfinite(error.value) else "is not finite"
+        others = f" (and {len(error.indices) - 1} other entries)" if len(error.indices) > 1 else ""
+        _say(
+            f"the simulation DIVERGED at t = {error.time:.6g} s (step {error.step}): {error.name} = {error.value:g} {what}{others}; "
+            f"writing the {len(trajectory.times)} states up to t = {error.last_time:.6g} s"
+        )
+    timings["simulate"] = time.perf_counter() - start
+    return sim, trajectory, diverged
+
+
+def _write_trajectory(path: Path, trajectory, beat) -> Path:
+    import numpy as np
+
+    np.savez_compressed(
+        path, times=trajectory.times, states=trajectory.states, names=np.array(trajectory.names), aero_force=trajectory.aero_force, wingbeat=beat.to_vector()
+    )
+    return path
+
+
+def _write_plots(out_dir: Path, sim, trajectory, beat, tips) -> list[Path]:
+    """Trunk path, wing-tip paths, trunk motion and joint tracking as PNG files (none for a single state)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from workbench.viz import flight as flight_viz
+    from workbench.viz import rollout as rollout_viz
+
+    if len(trajectory.times) < 2:
+        return []
+    name = sim.bird.name
+    weight = float(sim.skeleton.total_mass * np.linalg.norm(sim.gravity))
+    figures = {
+        "trunk-path.png": flight_viz.plot_trunk_path(trajectory, beat),
+        "wingtip-paths.png": rollout_viz.plot_wingtip_paths(trajectory, tips, title=f"{name}: trunk and wing-tip paths (Figure 9)"),
+        "trunk-motion.png": rollout_viz.plot_trunk_motion(trajectory, weight, title=f"{name}: trunk motion"),
+        "joint-tracking.png": flight_viz.plot_joint_tracking(trajectory, beat, sim.bird.limits),
+    }
+    written = []
+    for file_name, figure in figures.items():
+        figure.savefig(out_dir / file_name, dpi=110)
+        plt.close(figure)
+        written.append(out_dir / file_name)
+    return written
+
+
+# --- the command line --------------------------------------------------------------------
+
+
+def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="workbench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
-    figures = commands.add_parser("figures", help="render Figures 5, 6 and 8 for one bird to PNG files")
-    figures.add_argument("--bird", default="eagle", help="a bundled bird name or the path of a bird file (default: eagle)")
-    figures.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>)")
-    args = parser.parse_args(argv)
+    bird_help = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file (default: eagle)"
 
+    simulate = commands.add_parser("simulate", help="fly a bird's default wingbeats; write trajectory, plots, animation")
+    simulate.add_argument("--bird", default="eagle", help=bird_help)
+    simulate.add_argument("--beats", type=int, default=6, help="number of default wingbeats to fly (default: 6)")
+    simulate.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>/flight)")
+    simulate.add_argument(
+        "--mode", choices=("auto", "compiled", "interpreted", "numpy"), default="auto", help="simulator path (default: auto = compiled, else interpreted)"
+    )
+    simulate.add_argument("--dt", type=float, default=None, help="time step in s (default: the bird file's Table 2 step)")
+    simulate.add_argument("--slowdown", type=float, default=4.0, help="play the MP4 this many times slower than real time (default: 4)")
+
+    figures = commands.add_parser("figures", help="render Figures 5, 6 and 8 for one bird to PNG files")
+    figures.add_argument("--bird", default="eagle", help=bird_help)
+    figures.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>)")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parser().parse_args(argv)
+    stem = Path(args.bird).stem
     try:
-        out = args.out or Path("results") / Path(args.bird).stem
-        for path in render_figures(args.bird, out):
+        if args.command == "simulate":
+            out = args.out or Path("results") / stem / "flight"
+            written, complete = fly(args.bird, args.beats, out, mode=args.mode, dt=args.dt, slowdown=args.slowdown)
+        else:
+            written, complete = render_figures(args.bird, args.out or Path("results") / stem), True
+        for path in written:
             print(path)
     except WorkbenchError as error:
         print(f"workbench: {error}", file=sys.stderr)
         return 2
+    if not complete:
+        print("workbench: the flight diverged (see above); partial results written", file=sys.stderr)
+        return 3
     return 0
