@@ -195,7 +195,9 @@ def test_pd_tracking_without_gravity_or_aero(skeletons):
 # --- integrators ----------------------------------------------------------------------------
 
 
-def test_semi_implicit_euler_first_order_rk4_far_better(skeletons):
+@pytest.mark.parametrize("stable_pd, agreement", [(False, 1e-2), (True, 5e-2)])
+def test_semi_implicit_euler_first_order_rk4_far_better(skeletons, stable_pd, agreement):
+    """Both PD schemes are first order; stable PD's implicit spring-damper costs accuracy (4.2e-2 vs 0.9e-2 here)."""
     sk = skeletons["sparrow"]
     fm = ZeroFeathers(sk)
     beat = sk.bird.default_wingbeat()
@@ -206,13 +208,14 @@ def test_semi_implicit_euler_first_order_rk4_far_better(skeletons):
     err = {}
     for integrator in ("semi_implicit_euler", "rk4"):
         for k in (1, 2):
-            sim = build(sk, feathers=fm, integrator=integrator, dt=dt0 / k, mode="interpreted")
+            extra = {"stable_pd": stable_pd} if integrator == "semi_implicit_euler" else {}
+            sim = build(sk, feathers=fm, integrator=integrator, dt=dt0 / k, mode="interpreted", **extra)
             err[integrator, k] = rel(sim.simulate(beat, x0, duration=duration).states[-1], ref)
     ratio = err["semi_implicit_euler", 1] / err["semi_implicit_euler", 2]
     assert 1.6 < ratio < 2.6, err  # first order
     assert err["rk4", 1] / err["rk4", 2] > 8, err  # high order (the g2 targets are only C1)
     assert err["rk4", 1] < 0.05 * err["semi_implicit_euler", 1], err
-    assert err["semi_implicit_euler", 1] < 1e-2  # the two agree at the paper's step
+    assert err["semi_implicit_euler", 1] < agreement, err  # close to RK4 at the paper's step
 
 
 @pytest.mark.parametrize("name", ["eagle", "sparrow"])
@@ -221,7 +224,7 @@ def test_stable_pd_survives_a_step_where_plain_pd_explodes(name, skeletons):
     fm = ZeroFeathers(sk)
     beat = sk.bird.default_wingbeat()
     dt = 8 * sk.bird.time_step
-    plain = build(sk, feathers=fm, dt=dt, mode="interpreted")
+    plain = build(sk, feathers=fm, dt=dt, stable_pd=False, mode="interpreted")
     x0 = start_state(plain, beat)
     with pytest.raises(SimulationDiverged) as info:
         plain.simulate(beat, x0, duration=2 * float(beat.duration))
@@ -234,9 +237,23 @@ def test_stable_pd_survives_a_step_where_plain_pd_explodes(name, skeletons):
     i = CONTROLLED_DOFS.index("shoulder_dihedral_left")
     assert numpy.abs(tr.joint_angles[:, i] - want[i]).max() < 0.5 * numpy.ptp(want[i])
     # and at the paper's step stable PD stays close to plain PD
-    a = build(sk, feathers=fm, mode="interpreted").simulate(beat, x0, duration=0.05)
+    a = build(sk, feathers=fm, stable_pd=False, mode="interpreted").simulate(beat, x0, duration=0.05)
     b = build(sk, feathers=fm, stable_pd=True, mode="interpreted").simulate(beat, x0, duration=0.05)
+    assert build(sk, feathers=fm, mode="numpy").stable_pd and not build(sk, feathers=fm, integrator="rk4", mode="numpy").stable_pd
     assert numpy.abs(a.joint_angles - b.joint_angles).max() < 0.05
+
+
+@pytest.mark.parametrize("name", BIRDS)
+def test_default_step_does_not_ring(name, compiled):
+    """No step-to-step sign alternation in the joint rates (the explicit-PD artefact; module docstring)."""
+    sim = compiled[name]
+    beat = sim.bird.default_wingbeat()
+    tr = sim.simulate(beat, start_state(sim, beat))
+    for dof in ("forearm_twist_left", "shoulder_twist_left"):
+        rate = tr[f"{dof}_rate"]
+        ringing = numpy.abs(numpy.diff(rate, 2)).mean() / numpy.abs(rate).mean()
+        print(f"{name} {dof}: mean |second difference| / mean |rate| = {ringing:.3f}")
+        assert ringing < 0.1, (dof, ringing)
 
 
 # --- divergence is reported -----------------------------------------------------------------

@@ -34,13 +34,22 @@ Integrators
   (unconditionally stable); the feather states by explicit Euler.
 * ``"rk4"``: classical Runge-Kutta 4 on the whole state (reference, four
   dynamics and aero evaluations per step; wind held over the step).
-* ``stable_pd=True`` (with semi-implicit Euler; not in the paper): Tan, Liu &
-  Turk 2011. The PD law is evaluated at the end of the step,
-  ``τ = k1 (q*(t+dt) - q - dt v⁺) - k2 (v⁺ - q̇*(t+dt))`` with
+* ``stable_pd=True`` (with semi-implicit Euler; not in the paper; **the
+  default**): Tan, Liu & Turk 2011. The PD law is evaluated at the end of the
+  step, ``τ = k1 (q*(t+dt) - q - dt v⁺) - k2 (v⁺ - q̇*(t+dt))`` with
   ``v⁺ = v + dt v̇``; its ``v̇`` part is moved into the articulated inertia as
   the armature ``dt k2 + dt² k1`` per joint (:func:`forward_dynamics`'s
   ``armature``), which makes the spring-damper implicit: stable far above
   the paper's step.
+* ``stable_pd=False``: the paper's explicit PD (§3). At Table 2's step it
+  rings: the aerodynamic damping of the wing's twist about its long axis
+  (shoulder and forearm twist: little inertia, a large chord-wise lever) is
+  explicit and at or past explicit Euler's limit, so those joint rates
+  alternate sign every step (default beat, 1 ms: eagle bounded, raven
+  growing -6.3, 4.8, -7.3, 6.0, -8.1 rad/s). Stable PD's armature and implicit
+  damping remove it (mean |second difference| / mean |rate| of the forearm
+  twist rate over the beat: eagle 0.50 -> 0.012, raven 1.40 -> 0.016,
+  sparrow 0.018 -> 0.014), as do RK4 or half the step.
 """
 
 from __future__ import annotations
@@ -456,7 +465,7 @@ class Simulator:
         *,
         feathers=None,
         integrator="semi_implicit_euler",
-        stable_pd=False,
+        stable_pd=None,
         dt=None,
         mode="auto",
         chunk=100,
@@ -468,6 +477,8 @@ class Simulator:
             raise ParameterError("integrator", integrator, f"one of {INTEGRATORS}")
         if mode not in ("auto", "compiled", "interpreted", "numpy"):
             raise ParameterError("mode", mode, '"auto", "compiled", "interpreted" or "numpy"')
+        if stable_pd is None:  # the default: stable PD where it exists (see the module docstring)
+            stable_pd = integrator == "semi_implicit_euler"
         if stable_pd and integrator != "semi_implicit_euler":
             raise ParameterError("stable_pd", stable_pd, 'False with integrator="rk4" (stable PD is built on semi-implicit Euler)')
         self.skeleton = _as_skeleton(bird)
@@ -874,7 +885,8 @@ def build(bird, **options) -> Simulator:
     """A :class:`Simulator` for ``bird`` (name, path, Bird or Skeleton).
 
     Options: ``feathers`` (a FeatherModel; default ``workbench.feathers.build_feathers``),
-    ``integrator`` (``"semi_implicit_euler"`` or ``"rk4"``), ``stable_pd``,
+    ``integrator`` (``"semi_implicit_euler"`` or ``"rk4"``), ``stable_pd``
+    (default True with semi-implicit Euler, False, the paper's explicit PD, with RK4),
     ``dt`` (default the bird's Table 2 step), ``mode`` (``"auto"``,
     ``"compiled"``, ``"interpreted"``, ``"numpy"``), ``chunk``, ``gravity``,
     ``cache_dir``, ``bound``.

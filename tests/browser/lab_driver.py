@@ -162,7 +162,7 @@ def missing(reason: str):
 
 
 def latency_is_judged() -> bool:
-    """The 0.3 s target fails the test under CI (the machine is CI's alone there) or with
+    """A missed latency budget fails the test under CI (the machine is CI's alone there) or with
     ``WORKBENCH_STRICT_LATENCY=1``; elsewhere a miss is a warning, because on a 2-core
     machine shared with other work the latency measures that work as much as the lesson.
     """
@@ -435,7 +435,7 @@ def check_slider_run(name: str, run: SliderRun, page, target_s: float | None) ->
     if target_s is not None and run.median_s > target_s:
         message = (
             f"{name}: key press to updated figure takes {run.median_s * 1000:.0f} ms (median of {len(run.presses)} "
-            f"presses of slider {run.label!r}), over the {target_s * 1000:.0f} ms target of lessons 01-04: "
+            f"presses of slider {run.label!r}), over the lesson's {target_s * 1000:.0f} ms budget: "
             f"{describe_run(run)}; {run.load}"
         )
         if latency_is_judged():

@@ -5,8 +5,10 @@ with no change here; ``lessons/assignments/`` is not a lesson): open it, *Run �
 Run All Cells*, check that no cell shows an error, focus the first slider,
 press an arrow key a few times and check that the figure changes each time.
 The time from the key press to the changed figure on screen is printed per
-lesson (and kept in ``ci-artifacts/browser-latency.json``); for lessons 01–04
-its median over the presses must stay within 0.3 s. Under CI (or with
+lesson (and kept in ``ci-artifacts/browser-latency.json``); its median over the
+presses must stay within the lesson's budget (:data:`LATENCY_BUDGETS_S`: 0.3 s
+for lessons 01–04, 0.5 s for lesson 07, whose slider re-simulates a whole
+wingbeat; other lessons are measured, not judged). Under CI (or with
 ``WORKBENCH_STRICT_LATENCY=1``) a miss fails the test; elsewhere, where the two
 cores are shared with other work, it is a warning (lab_driver.latency_is_judged).
 A screenshot per lesson goes to ``ci-artifacts/screenshots/``.
@@ -28,8 +30,16 @@ LESSONS = REPO / "lessons"
 LESSON_FILES = sorted(LESSONS.glob("*.ipynb"))
 #: Target of issue 3 for the lessons 01–04: key press to updated figure.
 LATENCY_TARGET_S = 0.3
-TARGET_LESSONS = re.compile(r"^0[1-4]-")
+#: Budget of each judged lesson (by its number): key press to updated figure, median, s.
+#: Lesson 07's slider re-simulates one wingbeat (issue 4: within 0.5 s on the fast path).
+LATENCY_BUDGETS_S = {"01": LATENCY_TARGET_S, "02": LATENCY_TARGET_S, "03": LATENCY_TARGET_S, "04": LATENCY_TARGET_S, "07": 0.5}
 PRESSES = 5
+
+
+def latency_budget(name: str) -> float | None:
+    """The budget of lesson ``name`` (``"07-one-wingbeat.ipynb"``), or None: measured, not judged."""
+    number = re.match(r"^(\d+)-", name)
+    return LATENCY_BUDGETS_S.get(number.group(1)) if number else None
 
 
 @pytest.fixture
@@ -45,7 +55,7 @@ def test_lesson_in_jupyterlab(path, lab_page, jupyter_lab, latency_report):
     sources, code_cells = ui.lesson_cells(path)
     committed = path.read_bytes()
     relpath = path.relative_to(REPO).as_posix()
-    target = LATENCY_TARGET_S if TARGET_LESSONS.match(name) else None
+    target = latency_budget(name)
     shot = SCREENSHOTS / f"{path.stem}.png"
 
     with ui.screenshot_on_failure(page, path.stem, jupyter_lab):

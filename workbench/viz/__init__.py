@@ -21,6 +21,10 @@ _EXPORTS = {
         "explore_blending",
     ),
     "aero": ("plot_coefficient_curves", "plot_segment_in_stream", "explore_lift_and_drag"),
+    "bird": ("plot_skeleton", "explore_skeleton", "plot_feather_bending", "plot_primary_twist", "plot_overlap_areas", "explore_feathers"),
+    "scene": ("bird_meshes", "bird_scene", "render_bird", "wingtip_paths", "animate_flight", "interactive", "interactive_backend", "show_animation"),
+    "rollout": ("plot_wingtip_paths", "plot_trunk_motion"),
+    "flight": ("plot_trunk_path", "plot_joint_tracking", "plot_aero_forces", "plot_bird_pose", "animate_wingbeat", "explore_wingbeat"),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 
