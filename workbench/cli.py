@@ -204,7 +204,7 @@ def _rollout(bird, beat, beats, mode, dt, timings):
     from workbench.simulate import build
     from workbench.wingbeat import targets
 
-    note = " (a first compiled run spends a few minutes in gcc; cached afterwards)" if mode in ("auto", "compiled") else ""
+    note = " (a first compiled run spends 5-10 s in gcc; cached afterwards)" if mode in ("auto", "compiled") else ""
     _say(f"building the {bird.name} simulator, mode {mode}{note}")
     start = time.perf_counter()
     sim = build(bird, mode=mode, **({} if dt is None else {"dt": dt}))

@@ -1079,8 +1079,9 @@ _SIMULATORS: dict = {}
 
 
 def default_mode() -> str:
-    """The app's evaluator: ``"compiled"``, or ``"interpreted"`` under ``WORKBENCH_FAST=1``."""
-    return "interpreted" if fast_mode() else "compiled"
+    """The app's evaluator: ``"auto"``, the compiled fast path (5-10 s of gcc once per bird, then
+    cached), or CasADi's interpreter running the same step where no C compiler works."""
+    return "auto"
 
 
 def flight_simulator(bird="eagle", mode=None):
@@ -1088,7 +1089,7 @@ def flight_simulator(bird="eagle", mode=None):
 
     ``build(bird, mode=mode)`` with every other option at its default, so
     the compiled library is the one every default build shares (a compile
-    takes minutes the first time, then loads from the on-disk cache).
+    takes 5-10 s the first time, then loads from the on-disk cache).
 
     Parameters
     ----------
@@ -1214,7 +1215,7 @@ def explore_wingbeat(bird="eagle", mode=None):
     bird : str or path
         The first bird (the dropdown offers the bundled ones).
     mode : str, optional
-        Evaluator (:func:`default_mode`: compiled, or interpreted under ``WORKBENCH_FAST=1``).
+        Evaluator (:func:`default_mode`: compiled, the interpreter where no compiler works).
 
     Returns
     -------
