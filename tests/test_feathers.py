@@ -154,6 +154,19 @@ def test_segment_loads_add_up_to_the_wrenches(model):
         model.segment_loads(q, v, 0.6, x[:-1], wind)
 
 
+def test_primary_twist_unloads_the_vane_on_both_strokes(model):
+    """§4, Figure 3: the aerodynamic centre behind the shaft twists the leading edge against the load."""
+    bird = model.bird
+    q = _pose(model)
+    v = numpy.zeros(model.skeleton.nv)
+    twist = numpy.array([n.startswith("primary_") and n.endswith(".twist") for n in model.state_names])
+    lever = numpy.concatenate([g.lever for g in model.groups if g.twist])
+    assert numpy.all(lever < 0)  # the bundled birds' narrow outer vanes
+    for alpha, sign in ((math.radians(8), -1.0), (math.radians(-8), 1.0)):  # air from below (downstroke), from above
+        _, rate = model.wrenches(q, v, 0.5, model.initial_state(), _wind(bird.reference.cruise_speed, alpha))
+        assert numpy.all(sign * rate[twist] > 0), (alpha, rate[twist])
+
+
 def test_link_velocities_match_finite_differences(model):
     sk = model.skeleton
     rng = numpy.random.default_rng(7)

@@ -50,11 +50,15 @@ The model
   largest feather. ``c_j = τ_b k_j``: one time constant ``τ_b`` per row.
 * **Twist** of the primaries about the shaft (§4, Figure 3): the
   aerodynamic centre (a quarter of the vane width behind its leading edge)
-  lies ``lever = (outer_vane_fraction - 1/4) * width`` ahead of the shaft,
-  so the normal force ``N`` twists the feather: ``τ_ψ = lever * Σ_j N_j``,
+  lies ``lever = (outer_vane_fraction - 1/4) * width`` ahead of the shaft
+  (negative: behind it, for the bundled birds' narrow outer vanes), so the
+  normal force ``N`` twists the feather: ``τ_ψ = lever * Σ_j N_j``,
   ``c_t ψ̇ = τ_ψ - k_t (1 + (ψ/ψ_ref)²) ψ`` (positive = leading edge up),
-  ``k_t`` scaled by ``w² l`` like ``k_j``. On the upstroke the air pushes
-  the vanes down and the primaries pronate, opening gaps (Figure 3).
+  ``k_t`` scaled by ``w² l`` like ``k_j``. With the centre behind the shaft,
+  the downstroke's upward load twists the leading edge down and the
+  upstroke's downward load twists it up: both unload the vane, and on the
+  upstroke the primaries rotate like the slats of a blind, opening gaps
+  between them and cutting the drag (Figure 3, Norberg 1990).
 * **Aerodynamics** (§4.4) per segment: the velocity of its aerodynamic centre
   (the link's velocity at that point; the bending and twist rates'
   contribution is neglected: the feathers are massless and follow the load

@@ -6,9 +6,9 @@ Run All Cells*, check that no cell shows an error, focus the first slider,
 press an arrow key a few times and check that the figure changes each time.
 The time from the key press to the changed figure on screen is printed per
 lesson (and kept in ``ci-artifacts/browser-latency.json``); its median over the
-presses must stay within the lesson's budget (:data:`LATENCY_BUDGETS_S`: 0.3 s
-for lessons 01–04, 0.5 s for lesson 07, whose slider re-simulates a whole
-wingbeat; other lessons are measured, not judged). Under CI (or with
+presses must stay within the lesson's budget (:data:`LATENCY_BUDGETS_S`: 0.5 s
+for lesson 07, whose slider re-simulates a whole wingbeat; every other lesson
+0.3 s, :data:`LATENCY_TARGET_S`). Under CI (or with
 ``WORKBENCH_STRICT_LATENCY=1``) a miss fails the test; elsewhere, where the two
 cores are shared with other work, it is a warning (lab_driver.latency_is_judged).
 A screenshot per lesson goes to ``ci-artifacts/screenshots/``.
@@ -32,14 +32,14 @@ LESSON_FILES = sorted(LESSONS.glob("*.ipynb"))
 LATENCY_TARGET_S = 0.3
 #: Budget of each judged lesson (by its number): key press to updated figure, median, s.
 #: Lesson 07's slider re-simulates one wingbeat (issue 4: within 0.5 s on the fast path).
-LATENCY_BUDGETS_S = {"01": LATENCY_TARGET_S, "02": LATENCY_TARGET_S, "03": LATENCY_TARGET_S, "04": LATENCY_TARGET_S, "07": 0.5}
+LATENCY_BUDGETS_S = {"07": 0.5}  # lessons not listed: LATENCY_TARGET_S
 PRESSES = 5
 
 
-def latency_budget(name: str) -> float | None:
-    """The budget of lesson ``name`` (``"07-one-wingbeat.ipynb"``), or None: measured, not judged."""
+def latency_budget(name: str) -> float:
+    """The latency budget of lesson ``name`` (``"07-one-wingbeat.ipynb"``), s."""
     number = re.match(r"^(\d+)-", name)
-    return LATENCY_BUDGETS_S.get(number.group(1)) if number else None
+    return LATENCY_BUDGETS_S.get(number.group(1), LATENCY_TARGET_S) if number else LATENCY_TARGET_S
 
 
 @pytest.fixture
