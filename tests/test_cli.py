@@ -83,9 +83,8 @@ def test_simulate_flies_a_beat_and_writes_trajectory_plots_animation_and_summary
 
 
 def test_simulate_reports_a_divergence_and_writes_what_it_has(tmp_path, capsys):
-    # Stable PD holds the joints far above 1 ms, but the feathers' explicit law (time constant 10 ms)
-    # does not: at 10 ms the loaded primaries blow up within a few steps.
-    code = cli.main(["simulate", "--bird", "eagle", "--beats", "1", "--mode", "interpreted", "--dt", "0.01", "--slowdown", "1", "--out", str(tmp_path)])
+    # The paper's explicit PD needs the eagle's 1 ms step: 8 ms blows up within a few steps.
+    code = cli.main(["simulate", "--bird", "eagle", "--beats", "1", "--mode", "interpreted", "--plain-pd", "--dt", "0.008", "--slowdown", "1", "--out", str(tmp_path)])
     captured = capsys.readouterr()
     assert code == 3
     summary = json.loads((tmp_path / "summary.json").read_text())

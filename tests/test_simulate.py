@@ -256,6 +256,26 @@ def test_default_step_does_not_ring(name, compiled):
         assert ringing < 0.1, (dof, ringing)
 
 
+def test_feathers_step_linearly_implicitly_in_their_springs(skeletons):
+    """f⁺ = f + dt ḟ / (1 + dt κ) (FeatherModel.evaluate): the springs' stiffness never limits the step."""
+    sk = skeletons["eagle"]
+    sim = build(sk, mode="numpy")
+    beat = sk.bird.default_wingbeat()
+    x = start_state(sim, beat)
+    x[42:] = numpy.random.default_rng(2).normal(scale=0.3, size=sim.n_f)  # stiffened springs (θ ~ θ_ref)
+    p = beat_parameters(beat)
+    x1, _ = sim.step(x, p, 0.0)
+    q, v, s, f = sim._split(x)
+    _, rate, kappa = sim.feathers.evaluate(q, v, s, f, numpy.zeros(3))
+    assert numpy.all(kappa > 0)
+    numpy.testing.assert_allclose(x1[42:], f + sim.dt * rate / (1.0 + sim.dt * kappa), rtol=1e-12, atol=1e-15)
+    # A step as long as the feathers' time constant (10 ms): explicit Euler blew up within 8 steps
+    # (primary 1's tip segment), this stays within the 1 ms rollout's bends (max 0.20 rad).
+    x0 = start_state(sim, beat)
+    tr = build(sk, mode="numpy", dt=0.01).simulate(beat, x0)
+    assert numpy.abs(tr.feather_states).max() < 0.3
+
+
 # --- divergence is reported -----------------------------------------------------------------
 
 

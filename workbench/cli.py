@@ -149,7 +149,9 @@ def flight_summary(sim, trajectory, beat, beats, timings, diverged=None) -> dict
     }
 
 
-def fly(bird_name: str, beats: int, out_dir: Path, mode: str = "auto", dt: float | None = None, slowdown: float = 4.0) -> tuple[list[Path], bool]:
+def fly(
+    bird_name: str, beats: int, out_dir: Path, mode: str = "auto", dt: float | None = None, slowdown: float = 4.0, plain_pd: bool = False
+) -> tuple[list[Path], bool]:
     """Fly ``beats`` default wingbeats of a bird from cruise and write the results (see the module docstring).
 
     Returns the files written and whether the flight went the whole way (False: it diverged).
@@ -165,7 +167,7 @@ def fly(bird_name: str, beats: int, out_dir: Path, mode: str = "auto", dt: float
     bird = load_bird(bird_name)
     beat = bird.default_wingbeat()
     timings: dict[str, float] = {}
-    sim, trajectory, diverged = _rollout(bird, beat, beats, mode, dt, timings)
+    sim, trajectory, diverged = _rollout(bird, beat, beats, mode, dt, timings, plain_pd)
 
     out_dir.mkdir(parents=True, exist_ok=True)
     written = [_write_trajectory(out_dir / "trajectory.npz", trajectory, beat)]
@@ -197,7 +199,7 @@ def fly(bird_name: str, beats: int, out_dir: Path, mode: str = "auto", dt: float
     return written, diverged is None
 
 
-def _rollout(bird, beat, beats, mode, dt, timings):
+def _rollout(bird, beat, beats, mode, dt, timings, plain_pd=False):
     """Build the simulator and fly the beats from cruise: ``(sim, trajectory, diverged dict or None)``."""
     import numpy as np
 
@@ -207,7 +209,10 @@ def _rollout(bird, beat, beats, mode, dt, timings):
     note = " (a first compiled run spends 5-10 s in gcc; cached afterwards)" if mode in ("auto", "compiled") else ""
     _say(f"building the {bird.name} simulator, mode {mode}{note}")
     start = time.perf_counter()
-    sim = build(bird, mode=mode, **({} if dt is None else {"dt": dt}))
+    options = {} if dt is None else {"dt": dt}
+    if plain_pd:
+        options["stable_pd"] = False  # the paper's explicit PD (§3)
+    sim = build(bird, mode=mode, **options)
     timings["build"] = time.perf_counter() - start
     duration = beats * float(beat.duration)
     steps = int(round(duration / sim.dt))
@@ -285,6 +290,9 @@ def _parser() -> argparse.ArgumentParser:
     )
     simulate.add_argument("--dt", type=float, default=None, help="time step in s (default: the bird file's Table 2 step)")
     simulate.add_argument("--slowdown", type=float, default=4.0, help="play the MP4 this many times slower than real time (default: 4)")
+    simulate.add_argument(
+        "--plain-pd", action="store_true", help="the paper's explicit PD (§3) instead of the default stable PD; it needs the Table 2 step"
+    )
 
     figures = commands.add_parser("figures", help="render Figures 5, 6 and 8 for one bird to PNG files")
     figures.add_argument("--bird", default="eagle", help=bird_help)
@@ -298,7 +306,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "simulate":
             out = args.out or Path("results") / stem / "flight"
-            written, complete = fly(args.bird, args.beats, out, mode=args.mode, dt=args.dt, slowdown=args.slowdown)
+            written, complete = fly(args.bird, args.beats, out, mode=args.mode, dt=args.dt, slowdown=args.slowdown, plain_pd=args.plain_pd)
         else:
             written, complete = render_figures(args.bird, args.out or Path("results") / stem), True
         for path in written:

@@ -74,14 +74,15 @@ The model
 
 Stiffness and the time step
 ---------------------------
-The feather law is integrated explicitly with the body. Its local rate is
-``(k_eff + k_aero) / c`` with ``k_eff = k0 (1 + 3 (θ/θ_ref)²)`` and ``k_aero``
-the aerodynamic stiffness (bending up unloads a segment, adding to ``k``;
-of order ``c_l' θ / c_l`` times ``k``, about 0.5 at cruise): explicit Euler
-is stable for ``dt * rate < 2`` and accurate well below 1. The bundled birds
-use ``τ_b = c/k0 = 10 dt``, so ``dt k0/c = 0.1`` and the bound holds up to
-loads giving ``θ ≈ 2 θ_ref`` (tests check the spectral radius of the feather
-Jacobian times ``dt`` at cruise, :meth:`FeatherModel.feather_jacobian`).
+The feather law's local rate is ``(k_eff + k_aero) / c`` with
+``k_eff = k0 (1 + 3 (θ/θ_ref)²)`` and ``k_aero`` the aerodynamic stiffness
+(bending up unloads a segment, adding to ``k``; of order ``c_l' θ / c_l``
+times ``k``, about 0.5 at cruise). The simulator's semi-implicit Euler steps
+the springs implicitly (:meth:`FeatherModel.evaluate` gives ``k_eff / c``),
+so only the aerodynamic part is explicit; RK4 steps the whole law
+explicitly, stable for ``dt * rate`` up to about 2.8. The bundled birds use
+``τ_b = c/k0 = 10 dt``, so ``dt k0/c = 0.1`` (tests check the spectral radius
+of the feather Jacobian times ``dt`` at cruise, :meth:`FeatherModel.feather_jacobian`).
 """
 
 from __future__ import annotations
@@ -293,11 +294,12 @@ def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detai
     the wind, all in the link frame. The forces are linear in the row's
     overlap scale ``s`` (§4.4), which depends on every feather's tip, so they
     are computed here for ``s = 1`` together with the tip, and scaled after
-    (:func:`_scaled`). Returns ``(tip, force, moment about the link origin,
-    load torques, spring torques)``: per bend ``j`` the aerodynamic moment
+    (:func:`_rate`). Returns ``(tip, force, moment about the link origin,
+    load torques, spring torques, spring slopes)``: per bend ``j`` the aerodynamic moment
     ``τ_j`` of segment ``j`` and all outboard of it about ``j``'s bend axis
     and ``k_j (1 + (θ_j/θ_ref)²) θ_j``, then for a twisting feather the twist's
-    ``lever · Σ N`` and ``k_t (1 + (ψ/ψ_ref)²) ψ``. With ``detail``, per
+    ``lever · Σ N`` and ``k_t (1 + (ψ/ψ_ref)²) ψ``; the slopes are those
+    springs' derivatives ``k (1 + 3 (θ/θ_ref)²)``. With ``detail``, per
     segment ``(centre, lift, drag, θ)`` (unscaled, link frame).
     """
     e, nb, ob, axis = _feather_frame(c, drive, psi)
@@ -316,7 +318,7 @@ def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detai
         if detail:
             details.append((ac, lift, drag, aoa))
     # Suffix sums: the load outboard of each segment's root bends it.
-    load, spring = [None] * len(segs), [None] * len(segs)
+    load, spring, slope = [None] * len(segs), [None] * len(segs), [None] * len(segs)
     SF, SM = forces[-1], moments[-1]
     for j in range(len(segs) - 1, -1, -1):
         if j < len(segs) - 1:
@@ -325,11 +327,13 @@ def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detai
         th = _column(theta, j)
         r = th * c.inv_theta_ref
         spring[j] = c.k[j] * (1.0 + r * r) * th
+        slope[j] = c.k[j] * (1.0 + 3.0 * r * r)  # d(spring)/dθ, for the linearly implicit step
     if twist:
         r = psi * c.inv_psi_ref
         load.append(c.lever * normal_sum)
         spring.append(c.kt * (1.0 + r * r) * psi)
-    return segs[-1][1], SF, SM, load, spring, details
+        slope.append(c.kt * (1.0 + 3.0 * r * r))
+    return segs[-1][1], SF, SM, load, spring, slope, details
 
 
 def _rate(load, spring, scale, inv_damping):
@@ -612,19 +616,44 @@ class FeatherModel:
             if size != n:
                 raise ParameterError(f"{name}.shape", a.shape, f"{n} entries")
         if sym:
-            fext, rates = self.casadi_function()(*args)
+            fext, rates, _ = self.casadi_function()(*args)
             return fext, rates
-        loads = self._numpy_loads(q, v, float(tail_spread), x, wind)
+        f_ext, rates, _ = self._numpy_wrenches(q, v, float(tail_spread), x, wind)
+        return f_ext, rates
+
+    def evaluate(self, q, v, tail_spread, feather_state, wind_w):
+        """:meth:`wrenches` and the springs' stiffness per state: ``(f_ext, feather_rate, feather_stiffness)``.
+
+        ``feather_stiffness`` (1/s, ≥ 0) is ``k (1 + 3 (θ/θ_ref)²) / c`` per
+        bend and twist state: minus the derivative of its rate with respect
+        to itself through the spring (the aerodynamic part left out). The
+        simulator's semi-implicit Euler steps the feathers linearly implicitly
+        with it, ``x⁺ = x + dt ẋ / (1 + dt κ)``, which is stable for any step
+        however stiff the springs (:mod:`workbench.simulate`). Numpy or CasADi.
+        """
+        if np.is_casadi(q, v, tail_spread, feather_state, wind_w):
+            to_col = lambda a: a if np.is_casadi(a) else _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
+            return tuple(self.casadi_function()(*(to_col(a) for a in (q, v, tail_spread, feather_state, wind_w))))
+        self.wrenches(q, v, tail_spread, feather_state, wind_w)  # the checks
+        q, v, x, wind = (_numpy.asarray(a, dtype=float).reshape(-1) for a in (q, v, feather_state, wind_w))
+        return self._numpy_wrenches(q, v, float(tail_spread), x, wind)
+
+    def _numpy_wrenches(self, q, v, tail_spread, x, wind):
+        tree = self.skeleton.tree
+        loads = self._numpy_loads(q, v, tail_spread, x, wind)
         f_ext = _numpy.zeros((tree.n_bodies, 6))
         rates = _numpy.zeros(self.n_states)
-        for g, scale, (_, force, moment, load, spring, _) in loads:
+        stiffness = _numpy.zeros(self.n_states)
+        for g, scale, (_, force, moment, load, spring, slope, _) in loads:
             f_ext[g.body, :3] += scale * _numpy.sum(_numpy.stack(force, -1), axis=0)
             f_ext[g.body, 3:] += scale * _numpy.sum(_numpy.stack(moment, -1), axis=0)
             rate = _rate(_numpy.stack(load, -1), _numpy.stack(spring, -1), scale, g.inv_damping)
-            rates[g.bend_idx] = rate[:, : g.segments]
-            if g.twist:
-                rates[g.twist_idx] = rate[:, -1]
-        return f_ext, rates
+            kappa = _numpy.stack([_numpy.broadcast_to(k, (g.count,)) for k in slope], -1) * g.inv_damping
+            for out, value in ((rates, rate), (stiffness, kappa)):
+                out[g.bend_idx] = value[:, : g.segments]
+                if g.twist:
+                    out[g.twist_idx] = value[:, -1]
+        return f_ext, rates, stiffness
 
     def _kinematics(self, q, v, wind):
         """Per carrying body: link velocity, angular velocity, wind (link frame); rotations; spreads."""
@@ -665,7 +694,7 @@ class FeatherModel:
             raise ParameterError("feather_state.shape", x.shape, f"{self.n_states} entries")
         loads, R, p = self._numpy_loads(q, v, float(tail_spread), x, wind, detail=True)
         out = {}
-        for g, scale, (_, _, _, _, _, details) in loads:
+        for g, scale, (*_, details) in loads:
             Rb, pb = _numpy.asarray(R[g.body]), _numpy.asarray(p[g.body]).reshape(3)
             stack = lambda vecs: _numpy.stack([_numpy.stack(vec, -1) for vec in vecs], axis=1)  # (F, K, 3)  # noqa: E731
             centres = stack([d[0] for d in details]) @ Rb.T + pb
@@ -698,10 +727,10 @@ class FeatherModel:
         c_s, d_s, th_s, psi_s = SX.sym("c", n_c), SX.sym("drive"), SX.sym("theta", K), SX.sym("psi")
         u_s, w_s, wb_s = SX.sym("u", 3), SX.sym("w", 3), SX.sym("wind_b", 3)
         comp = lambda a: (a[0], a[1], a[2])  # noqa: E731
-        tip, F, M, load, spring, _ = _feather_loads(
+        tip, F, M, load, spring, slope, _ = _feather_loads(
             _Columns(c_s, K, twist), d_s, th_s, psi_s if twist else 0.0, comp(u_s), comp(w_s), comp(wb_s), self.rho, self.bird.lift, self.bird.drag, twist
         )
-        outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring)]
+        outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring), _ca.vertcat(*slope)]
         return _ca.Function("feather_load", [c_s, d_s, th_s, psi_s, u_s, w_s, wb_s], outs)
 
     def _build_casadi(self):
@@ -751,14 +780,15 @@ class FeatherModel:
         scale_fn = _ca.Function("overlap_scales", tip_syms, [_ca.vertcat(*[self._row_scale(key, tips) for key in row_keys])])
         scales = scale_fn(*[outs[0] for _, _, _, outs in kinds])
 
-        F_parts, M_parts, rate_parts, rate_index, owners = [], [], [], [], []
-        for twist, gs, n, (_, Fu, Mu, load, spring) in kinds:
+        F_parts, M_parts, rate_parts, stiffness_parts, rate_index, owners = [], [], [], [], [], []
+        for twist, gs, n, (_, Fu, Mu, load, spring, slope) in kinds:
             per = [g for g in gs for _ in range(g.count)]
             scale = _ca.reshape(scales[[row_keys.index(self._row_of(g)) for g in per]], 1, n)
             F_parts.append(Fu * _ca.repmat(scale, 3, 1))
             M_parts.append(Mu * _ca.repmat(scale, 3, 1))
             inv = _ca.DM(_numpy.concatenate([g.inv_damping for g in gs]).T)
             rate_parts.append(_ca.vec(_rate(load, spring, _ca.repmat(scale, load.shape[0], 1), inv)))
+            stiffness_parts.append(_ca.vec(slope * inv))
             idx = [_numpy.concatenate([g.bend_idx[i], [g.twist_idx[i]] if twist else []]) for g in gs for i in range(g.count)]
             rate_index.append(_numpy.concatenate(idx).astype(int))
             owners += [g.body for g in per]
@@ -767,10 +797,15 @@ class FeatherModel:
         S_mat[_numpy.arange(len(owners)), owners] = 1.0
         S_dm = _ca.sparsify(_ca.DM(S_mat))
         f_ext = _ca.horzcat(_ca.mtimes(_ca.horzcat(*F_parts), S_dm).T, _ca.mtimes(_ca.horzcat(*M_parts), S_dm).T)
-        order = _numpy.argsort(_numpy.concatenate(rate_index))
-        rates = _ca.vertcat(*rate_parts)[order.tolist()]
+        order = _numpy.argsort(_numpy.concatenate(rate_index)).tolist()
+        rates = _ca.vertcat(*rate_parts)[order]
+        stiffness = _ca.vertcat(*stiffness_parts)[order]
         return _ca.Function(
-            "feather_wrenches", [Q, V, S, X, W], [f_ext, rates], ["q", "v", "tail_spread", "feather_state", "wind_w"], ["f_ext", "feather_rate"]
+            "feather_wrenches",
+            [Q, V, S, X, W],
+            [f_ext, rates, stiffness],
+            ["q", "v", "tail_spread", "feather_state", "wind_w"],
+            ["f_ext", "feather_rate", "feather_stiffness"],
         )
 
     def geometry(self, q, tail_spread, feather_state) -> FeatherGeometry:
@@ -815,7 +850,7 @@ class FeatherModel:
         """d(feather_rate)/d(feather_state) at a numeric state (exact, via CasADi), (n_states, n_states), 1/s."""
         x_s = _ca.MX.sym("x", self.n_states)
         f = lambda a: _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
-        _, rate = self.casadi_function()(f(q), f(v), float(tail_spread), x_s, f(wind_w))
+        _, rate, _ = self.casadi_function()(f(q), f(v), float(tail_spread), x_s, f(wind_w))
         jac = _ca.Function("feather_jacobian", [x_s], [_ca.jacobian(rate, x_s)])
         return _numpy.asarray(jac(_numpy.asarray(feather_state, dtype=float)))
 

@@ -31,7 +31,10 @@ Integrators
 * ``"semi_implicit_euler"`` (default, one dynamics evaluation per step):
   ``v⁺ = v + dt v̇``, ``q⁺ = integrate_configuration(q, v⁺, dt)`` (symplectic
   Euler, first order); the tail spread by backward Euler of its linear law
-  (unconditionally stable); the feather states by explicit Euler.
+  (unconditionally stable); the feather states linearly implicitly in their
+  springs, ``f⁺ = f + dt ḟ / (1 + dt κ)`` with ``κ = k (1 + 3 (θ/θ_ref)²) / c``
+  (:meth:`FeatherModel.evaluate`): backward Euler of the spring, explicit in
+  the aerodynamic torque, stable for any step however stiff the spring.
 * ``"rk4"``: classical Runge-Kutta 4 on the whole state (reference, four
   dynamics and aero evaluations per step; wind held over the step).
 * ``stable_pd=True`` (with semi-implicit Euler; not in the paper; **the
@@ -550,7 +553,7 @@ class Simulator:
     def _step_equations(self, x, p, t, wind, fn):
         """One step ``x -> x⁺`` from evaluator functions ``fn`` (numpy callables or CasADi Functions).
 
-        ``fn``: ``targets(p, t) -> (q*, q̇*)``, ``aero(q, v, s, f, wind) -> (f_ext, f_rate, F_w)``,
+        ``fn``: ``targets(p, t) -> (q*, q̇*)``, ``aero(q, v, s, f, wind) -> (f_ext, f_rate, f_stiffness, F_w)``,
         ``rhs(q, v, tau, f_ext) -> v̇``, ``config(q, v) -> q after dt``,
         ``qdot(q, v) -> dq/dt``. Returns ``(x⁺, F_w)``.
         """
@@ -565,7 +568,7 @@ class Simulator:
             def deriv(tk, qk, vk, sk_, fk):
                 qs, qds = fn["targets"](p, tk)
                 tau = sk.pd_torques(qk, vk, qs, qds)
-                fext, frate, force = fn["aero"](qk, vk, sk_, fk, wind)
+                fext, frate, _, force = fn["aero"](qk, vk, sk_, fk, wind)
                 return fn["qdot"](qk, vk), fn["rhs"](qk, vk, tau, fext), qds[_TAIL_SPREAD] + a * (qs[_TAIL_SPREAD] - sk_), frate, force
 
             k1 = deriv(t, q, v, s, feat)
@@ -578,7 +581,7 @@ class Simulator:
             quat = quat / np.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
             return _cat([q1[0:3], quat, q1[7:], v1, s1, f1]), k1[4]
 
-        fext, frate, force = fn["aero"](q, v, s, feat, wind)
+        fext, frate, fstiff, force = fn["aero"](q, v, s, feat, wind)
         if self.stable_pd:
             # Tan, Liu & Turk 2011: the PD law at the end of the step; its v̇ terms are the armature.
             qs, qds = fn["targets"](p, t + dt)
@@ -592,13 +595,18 @@ class Simulator:
         q1 = fn["config"](q, v1)
         # Backward Euler of the tail spread's linear first-order law: stable for any dt.
         s1 = (s + dt * (qds[_TAIL_SPREAD] + a * qs[_TAIL_SPREAD])) / (1.0 + dt * a)
-        f1 = feat + dt * frate
+        # The feathers linearly implicitly in their springs (stable for any dt, FeatherModel.evaluate).
+        f1 = feat + dt * frate / (1.0 + dt * fstiff)
         return _cat([q1, v1, s1, f1]), force
 
     def _aero_numpy(self, q, v, s, feat, wind):
-        fext, frate = self.feathers.wrenches(q, v, s, feat, wind)
+        if hasattr(self.feathers, "evaluate"):
+            fext, frate, fstiff = self.feathers.evaluate(q, v, s, feat, wind)
+        else:  # a stand-in model with wrenches() only: explicit feathers
+            fext, frate = self.feathers.wrenches(q, v, s, feat, wind)
+            fstiff = _numpy.zeros(self.n_f)
         fext = _numpy.asarray(fext, dtype=float)
-        return fext, _numpy.asarray(frate, dtype=float).reshape(-1), self._world_force(q, fext)
+        return fext, _numpy.asarray(frate, dtype=float).reshape(-1), _numpy.asarray(fstiff, dtype=float).reshape(-1), self._world_force(q, fext)
 
     def _world_force(self, q, fext):
         """Sum of the links' aerodynamic forces rotated to the world (3,)."""
@@ -646,13 +654,13 @@ class Simulator:
             # The feather kernel mapped over the feathers (a loop in C, see FeatherModel.casadi_function).
             MX = _ca.MX
             qm, vm, sm, fm, wm = MX.sym("q", nq), MX.sym("v", nv), MX.sym("s"), MX.sym("f", nf), MX.sym("wind", 3)
-            fext, frate = self.feathers.casadi_function()(qm, vm, sm, fm, wm)
-            aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, world_fn(qm, fext)])
+            fext, frate, fstiff = self.feathers.casadi_function()(qm, vm, sm, fm, wm)
+            aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, world_fn(qm, fext)])
         else:  # a stand-in model that only offers wrenches(): trace it in SX
             fext, frate = self.feathers.wrenches(q, v, s, f, w)
             fext = _ca.SX(fext) if not isinstance(fext, SX) else fext
             frate = _ca.reshape(_ca.SX(frate), nf, 1) if nf else SX(0, 1)
-            aero_fn = _ca.Function("aero", [q, v, s, f, w], [fext, frate, world_fn(q, fext)])
+            aero_fn = _ca.Function("aero", [q, v, s, f, w], [fext, frate, SX.zeros(nf, 1), world_fn(q, fext)])
 
         tau = SX.sym("tau", nv)
         rhs_fn = _ca.Function("rhs", [q, v, tau, fe], [forward_dynamics(self.tree, q, v, tau, fe, self.gravity, self.armature)])
