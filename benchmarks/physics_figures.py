@@ -9,7 +9,6 @@ bird, for the closing note and the README.
 
 from __future__ import annotations
 
-import math
 import sys
 import tempfile
 from pathlib import Path

@@ -17,7 +17,7 @@ from workbench.birds import available_birds, load_bird
 from workbench.dynamics import forward_dynamics, integrate_configuration
 from workbench.errors import ParameterError
 from workbench.feathers import build_feathers, link_velocities
-from workbench.skeleton import build_skeleton, neutral_state
+from workbench.skeleton import build_skeleton
 from workbench.wingbeat import CONTROLLED_DOFS
 
 BIRDS = available_birds()

@@ -64,7 +64,7 @@ The model
   contribution is neglected: the feathers are massless and follow the load
   within a few milliseconds), air velocity = wind - that velocity, the
   segment's dorsal normal after incidence, twist and bend,
-  :func:`workbench.aero.segment_forces` with the bird's ``lift`` / ``drag``
+  :func:`workbench.aero.forces_from_components` (the kernel of :func:`workbench.aero.segment_forces`) with the bird's ``lift`` / ``drag``
   curves and the overlap scale of the segment's row,
   :func:`workbench.aero.overlap_scale` of the current (bent) roots and tips,
   so it changes as the wing folds and the tail fans. The rectrices are one
@@ -88,7 +88,6 @@ of the feather Jacobian times ``dt`` at cruise, :meth:`FeatherModel.feather_jaco
 from __future__ import annotations
 
 import dataclasses
-import math
 from types import MappingProxyType
 from typing import Mapping
 
@@ -116,39 +115,9 @@ _SIDES = ("left", "right")
 # --- small shim helpers -----------------------------------------------------------
 
 
-def _const(a, sym):
-    """A numeric constant as the evaluator wants it: numpy as is, CasADi DM (vectors as columns)."""
-    a = _numpy.asarray(a, dtype=float)
-    if not sym:
-        return a
-    return _ca.DM(a.reshape(-1, 1) if a.ndim == 1 else a)
-
-
-def _colsum(m, sym):
-    """Sum over rows of (F, 3): numpy (3,), CasADi (1, 3)."""
-    return _ca.sum1(m) if sym else _numpy.sum(m, axis=0)
-
-
-def _vstack(parts, sym):
-    return _ca.vertcat(*parts) if sym else _numpy.concatenate(parts, axis=0)
-
-
-def _take(x, idx, sym):
-    """Entries ``idx`` of a state vector: numpy (n,), CasADi (n, 1)."""
-    return x[[int(i) for i in idx]] if sym else x[idx]
-
-
 def _smoothstep(s):
     s = np.clip(s, 0.0, 1.0)
     return s * s * (3.0 - 2.0 * s)
-
-
-def _entries3(x):
-    """The three entries of a numpy (3,) or CasADi (3, 1) / (1, 3) vector."""
-    if np.is_casadi(x):
-        return x[0], x[1], x[2]
-    x = _numpy.asarray(x, dtype=float).reshape(-1)
-    return x[0], x[1], x[2]
 
 
 # --- kinematics ---------------------------------------------------------------------
