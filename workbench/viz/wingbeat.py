@@ -103,6 +103,21 @@ def _set_span(span, x0, x1, visible=True):
     span.set_visible(visible)
 
 
+def _steady_ylim(ax, before, *arrays):
+    """Keep the y-range ``before`` while the data stays inside it and fills at least half of it.
+
+    Otherwise fit it anew (:func:`_fit_ylim`). Small slider moves then leave
+    the ticks alone, so a blitting app redraws only its data.
+    """
+    values = np.concatenate([np.ravel(a) for a in arrays])
+    values = values[np.isfinite(values)]
+    lo, hi = before
+    if values.size and lo <= values.min() and values.max() <= hi and values.max() - values.min() >= 0.5 * (hi - lo):
+        ax.set_ylim(lo, hi)
+    else:
+        _fit_ylim(ax, values)
+
+
 def _fit_ylim(ax, *arrays, pad=0.08):
     """Fit the y-range to the finite values of ``arrays`` (faster than ``relim`` with spans)."""
     values = np.concatenate([np.ravel(a) for a in arrays])
@@ -603,9 +618,11 @@ class WidgetAppBox(widgets.VBox):
     update_seconds : list of float
         Wall time of every refresh (recompute, render, display), for measuring.
 
-    An app whose axis ranges never change may name its ``moving`` artists:
-    then the rest of the figure is drawn once and cached, and each refresh
-    redraws only those artists over the cache (blitting).
+    An app may name its ``moving`` artists: then the rest of the figure is
+    drawn once and cached, and each refresh redraws only those artists over
+    the cache (blitting). The cache is drawn again whenever an axis range or
+    title changes (new ticks, new text), so apps keep their ranges steady
+    (:func:`_steady_ylim`) to stay on the fast path.
     """
 
     def __init__(self, figure, controls, update, rows, moving=(), error_note=""):
@@ -618,6 +635,7 @@ class WidgetAppBox(widgets.VBox):
         for artist in self._moving:
             artist.set_animated(True)  # left out of the cached background; savefig still draws it
         self._background = None
+        self._background_key = None  # axis ranges and titles the cached background was drawn with
         self.status = widgets.HTML()
         self.readout = widgets.HTML()
         self.output = widgets.Output()
@@ -668,6 +686,9 @@ class WidgetAppBox(widgets.VBox):
         from PIL import Image as PILImage
 
         canvas = self.figure.canvas
+        key = tuple((ax.get_xlim(), ax.get_ylim(), ax.get_title()) for ax in self.figure.axes)
+        if key != self._background_key:
+            self._background, self._background_key = None, key
         if self._background is None:
             canvas.draw()  # skips animated (moving) artists
             self._background = canvas.copy_from_bbox(self.figure.bbox)
@@ -794,7 +815,9 @@ def explore_composite_functions(dof="shoulder_dihedral_left", ud=0.2, uu=0.8):
         ud_value, uu_value = controls["ud"].value, controls["uu"].value
         params = _with_stroke(joint, ud_value, uu_value, duration=state["duration"], alpha=0.5, beta=0.5)
         composite.update(ud_value, uu_value, highlight=joint.function)
+        qdot_range = ax_qdot.get_ylim()
         panel.update(params, limits)
+        _steady_ylim(ax_qdot, qdot_range, panel.qdot_lines[0].get_ydata())
         for line, value in zip(limit_lines, (lo, hi)):
             line.set_ydata([math.degrees(value)] * 2)
         _fit_ylim(ax_q, panel.q_lines[0].get_ydata(), [math.degrees(lo), math.degrees(hi)])
@@ -808,7 +831,22 @@ def explore_composite_functions(dof="shoulder_dihedral_left", ud=0.2, uu=0.8):
 
     rows = [widgets.HBox([controls["ud"], controls["uu"]]), widgets.HBox([controls["dof"], controls["limits"], controls["bird"]])]
     note = "The model states joint limits in radians (1 rad = 57.3°); the slider shows degrees."
-    app = _make_app(fig, controls, update, rows, triggers=("ud", "uu", "limits"), error_note=note)
+    # The q range follows the joint limits and the q̇ range is steady (_steady_ylim): a u_d / u_u
+    # move redraws only these artists over the cached axes (blitting, see WidgetAppBox).
+    moving = [
+        composite.g1_line,
+        composite.g2_line,
+        composite.g1_points,
+        composite.g2_points,
+        composite.ud_line,
+        composite.uu_line,
+        composite.ud_text,
+        composite.uu_text,
+        *panel.q_lines,
+        *panel.qdot_lines,
+        *limit_lines,
+    ]
+    app = _make_app(fig, controls, update, rows, triggers=("ud", "uu", "limits"), moving=moving, error_note=note)
 
     def on_dof_or_bird(change):
         # A new DOF or bird puts its limits on the range slider first, then redraws once
