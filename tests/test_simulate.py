@@ -375,7 +375,7 @@ def test_tethered_beat_errors(skeletons):
     reason="diagnosed, left to the optimizer (issue 5): in FREE flight the unoptimized default beat pitches the trunk "
     "by tens of degrees within its first upstroke: the pitch reaction of folding elbows and wrists at high dihedral "
     "(no aero, no gravity: eagle pitch -30..+14 deg over one beat) and the aerodynamic pitching moment (the centre of "
-    "pressure lies ~12 cm behind the eagle's COM; the tethered default beat has a 2.0 N m mean nose-down moment). "
+    "pressure lies ~12 cm behind the eagle's COM; the tethered default beat has a 2.1 N m mean nose-down moment). "
     "Beats that hold the attitude are what §5's E_r makes the annealing find. strict: this flags the day it passes.",
 )
 @pytest.mark.parametrize("name", BIRDS)
