@@ -559,6 +559,30 @@ def test_explorer_updates_one_figure_and_refuses_bad_points(capsys):
     capsys.readouterr()  # outside a kernel the Output widget prints its display() calls
 
 
+def test_explorer_blits_the_same_picture_as_a_full_redraw(capsys):
+    """The app redraws only the axes' contents over a cached picture: the result is the full figure."""
+    import io
+
+    from PIL import Image
+
+    from workbench.viz.aero import _blit_png, _content_artists, _render_png, explore_lift_and_drag
+
+    app = explore_lift_and_drag("eagle")
+    for _ in range(3):
+        app.lift_sliders[0][0].value += 1.0  # small moves keep the ranges: the fast path
+    app.angle.value = 25.0
+    app.drag_sliders[1][1].value += 0.05
+    key = app._background_key
+    blit = numpy.asarray(Image.open(io.BytesIO(_blit_png(app, app.figure, app._canvas))), dtype=int)
+    assert app._background_key == key, "the cached axes were reused"
+    for artist in _content_artists(app.figure):
+        artist.set_animated(False)
+    full = numpy.asarray(Image.open(io.BytesIO(_render_png(app.figure, app._canvas))), dtype=int)
+    differ = numpy.abs(blit - full).max(axis=-1) > 0
+    assert differ.mean() < 1e-3, f"{differ.sum()} pixels differ"  # a few anti-aliased edges, drawn in another order
+    capsys.readouterr()
+
+
 def test_explorer_accepts_a_bird_that_is_not_bundled(capsys):
     import dataclasses
 

@@ -261,3 +261,34 @@ def test_grading_time_per_submission(graded, capsys):
     with capsys.disabled():
         print("\n" + "\n".join(lines))
     assert max(graded_times) < 120, "a submission took over two minutes to grade"
+
+
+def test_a_kernel_that_dies_before_its_first_reply_is_graded_again(tmp_path):
+    """A start failure runs none of the submission: the grader tries again instead of giving 0."""
+    from workbench.grading import grader
+
+    notebook = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1")])
+    path = tmp_path / "student.ipynb"
+    nbformat.write(notebook, path)
+
+    class FlakyWorker:
+        calls = 0
+
+        def run(self, job, wall):
+            FlakyWorker.calls += 1
+            if FlakyWorker.calls == 1:
+                return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}
+            pathlib.Path(job["output_dir"], "results.json").write_text(json.dumps({"tests": [{"name": "q1", "score": 2}]}))
+            return "done", {"ok": True}
+
+    result = grader._grade_one(path, tmp_path / "autograder.zip", [grader.Question("q1", 2, 1)], 3, 60, FlakyWorker())
+    assert FlakyWorker.calls == 2 and result.status == "graded" and result.scores == {"q1": 2.0}
+
+    class DeadKernel(FlakyWorker):
+        def run(self, job, wall):
+            DeadKernel.calls += 1
+            return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}
+
+    DeadKernel.calls = 0
+    result = grader._grade_one(path, tmp_path / "autograder.zip", [grader.Question("q1", 2, 1)], 3, 60, DeadKernel())
+    assert DeadKernel.calls == 1 + grader.KERNEL_START_RETRIES and result.status == "error"

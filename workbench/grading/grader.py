@@ -250,6 +250,11 @@ class _Worker:
                 return "done", json.loads(line[len(MARKER) :])
 
 
+#: How often a submission is graded again when its kernel dies before replying (a start failure).
+KERNEL_START_RETRIES = 2
+_KERNEL_START_FAILURE = "Kernel died before replying to kernel_info"
+
+
 def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout, notebook_timeout, worker: _Worker) -> Result:
     start = time.perf_counter()
     student = path.stem
@@ -275,7 +280,12 @@ def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout,
         copy.parent.mkdir()
         nbformat.write(nb, copy)
         job = {"submission": str(copy), "autograder": str(autograder), "output_dir": str(workdir)}
-        state, answer = worker.run(job, wall)
+        for _ in range(1 + KERNEL_START_RETRIES):
+            state, answer = worker.run(job, wall)
+            # A kernel that dies before its first reply has run none of the submission: a
+            # machine hiccup (seen under load), not the student's doing. Grade it again.
+            if not (state == "done" and not answer.get("ok") and _KERNEL_START_FAILURE in str(answer.get("error"))):
+                break
         if state == "timeout":
             return finish(Result(student, path, zeros, "timeout", f"grading stopped after {wall:g} s (the notebook never finished): 0 on every question"))
         if state == "died":

@@ -134,7 +134,8 @@ class CoefficientPanel:
         self._sync_labels(self.ax, self.drag_labels, drag.points, "y", DRAG_COLOR, below=True)
         values = np.concatenate([cl, cd])
         pad = 0.12 * max(float(np.ptp(values)), 0.5)
-        self.ax.set_ylim(float(values.min()) - pad, float(values.max()) + 2 * pad)
+        wanted = (float(values.min()) - pad, float(values.max()) + 2 * pad)
+        self.ax.set_ylim(*_steady_range(self.ax.get_ylim(), wanted))
         if self.ratio_ax is not None:
             # Where c_d is (nearly) zero the ratio is unbounded: leave a gap.
             ratio = np.where(np.abs(cd) > 1e-6, cl / np.where(np.abs(cd) > 1e-6, cd, 1.0), np.nan)
@@ -143,7 +144,7 @@ class CoefficientPanel:
             if finite.size:
                 lo, hi = float(finite.min()), float(finite.max())
                 span = max(hi - lo, 1.0)
-                self.ratio_ax.set_ylim(lo - 0.08 * span, hi + 0.25 * span)
+                self.ratio_ax.set_ylim(*_steady_range(self.ratio_ax.get_ylim(), (lo - 0.08 * span, hi + 0.25 * span)))
         if theta_deg is None:
             self.cursor.set_visible(False)
             self.cursor_points.set_data([], [])
@@ -335,6 +336,62 @@ def plot_segment_in_stream(angle_deg=10.0, speed=10.0, area=0.01, lift=None, dra
 # --- the app --------------------------------------------------------------------------------------
 
 
+def _steady_range(current, wanted):
+    """Keep the ``current`` axis range while it holds the ``wanted`` one and is at most twice as tall.
+
+    Small slider moves then leave the ticks alone, and the app redraws only
+    its curves (:func:`_blit_png`).
+    """
+    lo, hi = current
+    w_lo, w_hi = wanted
+    if lo <= w_lo and w_hi <= hi and (hi - lo) <= 2.0 * (w_hi - w_lo):
+        return lo, hi
+    return w_lo, w_hi
+
+
+def _content_artists(fig):
+    """What the axes of ``fig`` draw inside them (lines, patches, texts, legends), in drawing order.
+
+    Everything but the axes' frames, ticks, labels and titles: the part of
+    the figure a slider moves.
+    """
+    from matplotlib.axis import Axis
+    from matplotlib.spines import Spine
+
+    out = []
+    for ax in fig.axes:
+        fixed = {ax.patch, ax.title, ax._left_title, ax._right_title}
+        children = [a for a in ax.get_children() if a not in fixed and not isinstance(a, (Axis, Spine)) and a.get_visible()]
+        out += sorted(children, key=lambda a: a.get_zorder())
+    return out
+
+
+def _blit_png(app, fig, canvas) -> bytes:
+    """PNG bytes of ``fig``: its axes' contents drawn over a cached picture of the axes (blitting).
+
+    The cache (``app._background``) is drawn again whenever an axis range or
+    title changes (new ticks, new text); otherwise only the contents are
+    drawn, several times faster than :func:`_render_png`'s whole figure.
+    """
+    from PIL import Image
+
+    moving = _content_artists(fig)
+    for artist in moving:
+        artist.set_animated(True)  # left out of the cached background
+    key = tuple((ax.get_xlim(), ax.get_ylim(), ax.get_title()) for ax in fig.axes)
+    if app._background is None or key != app._background_key:
+        canvas.draw()
+        app._background, app._background_key = canvas.copy_from_bbox(fig.bbox), key
+    else:
+        canvas.restore_region(app._background)
+    for artist in moving:
+        fig.draw_artist(artist)
+    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
+    buffer = io.BytesIO()
+    image.save(buffer, format="png", compress_level=1)
+    return buffer.getvalue()
+
+
 def _render_png(fig, canvas=None) -> bytes:
     """PNG bytes of ``fig`` drawn by Agg at the figure's own dpi.
 
@@ -401,6 +458,7 @@ def _make_explorer_class():
 
             self._load_bird = load_bird
             self._updating = False
+            self._background = self._background_key = None  # the cached axes (see _blit_png)
             self.last_render_seconds = float("nan")
             names = list(available_birds())
             # A bundled name, a bird file's path, or a loaded Bird; a bird that
@@ -531,7 +589,8 @@ def _make_explorer_class():
                 self.figure.set_layout_engine("constrained")
                 self._canvas.draw()
                 self.figure.set_layout_engine("none")
-            self._show(_render_png(self.figure, self._canvas))
+                self._background = None
+            self._show(_blit_png(self, self.figure, self._canvas))
             self.last_render_seconds = time.perf_counter() - start
 
         def _show(self, png):
