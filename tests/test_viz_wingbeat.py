@@ -207,3 +207,30 @@ def test_phase_app_reports_the_ratio():
 def test_blending_app_reports_continuity():
     app = viz.explore_blending()
     assert "no blending" in app.readout.value and "blended" in app.readout.value
+
+
+@pytest.mark.parametrize("make", ["explore_composite_functions", "explore_blending"])
+def test_blitting_apps_show_the_full_figure(make, capsys):
+    """A blitting app redraws only its moving artists over cached axes: the picture is the full figure."""
+    import io
+
+    from PIL import Image
+
+    from workbench.viz import wingbeat as vw
+
+    app = getattr(vw, make)()
+    first = next(iter(app.controls.values()))
+    for _ in range(3):
+        first.value = first.value + 0.01  # small moves: the cached axes are reused
+    key = app._background_key
+    first.value = first.value + 0.01
+    assert app._background_key == key and app._moving, "the fast path"
+    blit = np.asarray(Image.open(io.BytesIO(app.png)).convert("RGBA"), dtype=int)
+    for artist in app._moving:
+        artist.set_animated(False)
+    buffer = io.BytesIO()
+    app.figure.savefig(buffer, format="png")
+    full = np.asarray(Image.open(buffer).convert("RGBA"), dtype=int)
+    differ = np.abs(blit - full).max(axis=-1) > 0
+    assert differ.mean() < 2e-3, f"{differ.sum()} pixels differ"  # anti-aliased edges drawn in another order
+    capsys.readouterr()

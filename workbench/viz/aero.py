@@ -350,20 +350,10 @@ def _steady_range(current, wanted):
 
 
 def _content_artists(fig):
-    """What the axes of ``fig`` draw inside them (lines, patches, texts, legends), in drawing order.
+    """The visible contents of the axes (:func:`workbench.viz.wingbeat.content_artists`)."""
+    from workbench.viz.wingbeat import content_artists
 
-    Everything but the axes' frames, ticks, labels and titles: the part of
-    the figure a slider moves.
-    """
-    from matplotlib.axis import Axis
-    from matplotlib.spines import Spine
-
-    out = []
-    for ax in fig.axes:
-        fixed = {ax.patch, ax.title, ax._left_title, ax._right_title}
-        children = [a for a in ax.get_children() if a not in fixed and not isinstance(a, (Axis, Spine)) and a.get_visible()]
-        out += sorted(children, key=lambda a: a.get_zorder())
-    return out
+    return [a for a in content_artists(fig) if a.get_visible()]
 
 
 def _blit_png(app, fig, canvas) -> bytes:

@@ -468,7 +468,9 @@ def blend_jumps(first, second, limits=wb.DEFAULT_LIMITS, half_width=None, eps=1e
 class BlendPanel:
     """Figure 6 on two axes: q* and q̇* of one DOF across the transition of two beats."""
 
-    def __init__(self, ax_q, ax_qdot, n=801):
+    def __init__(self, ax_q, ax_qdot, n=801, steady=False):
+        # steady: keep the y-ranges under small changes (_steady_ylim), for a blitting app
+        self.steady = steady
         self.ax_q, self.ax_qdot, self.n = ax_q, ax_qdot, n
         self.lines = {}
         for ax in (ax_q, ax_qdot):
@@ -520,7 +522,8 @@ class BlendPanel:
                 mark.set_xdata([x, x])
             _set_span(region, ts, te)
             ax.set_xlim(0.0, end)
-            _fit_ylim(ax, y_blend, np.where(pieces["a_own"] | pieces["a_ext"], ya, np.nan), np.where(pieces["b_own"] | pieces["b_ext"], yb, np.nan))
+            shown = (y_blend, np.where(pieces["a_own"] | pieces["a_ext"], ya, np.nan), np.where(pieces["b_own"] | pieces["b_ext"], yb, np.nan))
+            _steady_ylim(ax, ax.get_ylim(), *shown) if self.steady else _fit_ylim(ax, *shown)
         for text, x in zip(self.mark_texts, (ts, t_transition, te)):
             text.set_x(x)
         self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s", fontsize=10, pad=16)
@@ -593,6 +596,27 @@ def _app_figure(figsize):
 def _error_html(err, note="") -> str:
     note = f"<br><small>{note}</small>" if note else ""
     return f'<p style="color:#b00020"><b>Not a valid combination:</b> {html.escape(str(err))}{note}</p>'
+
+
+def content_artists(fig):
+    """What the axes of ``fig`` draw inside them (lines, patches, texts), in drawing order.
+
+    Everything but the axes' frames, ticks, labels, titles and legends: the
+    part of the figure a slider moves, for a blitting app
+    (:class:`WidgetAppBox`). Legends stay in the cached picture (drawing one
+    costs as much as all the curves); an app whose legend changes must change
+    a title or range with it, or list its moving artists itself.
+    """
+    from matplotlib.axis import Axis
+    from matplotlib.legend import Legend
+    from matplotlib.spines import Spine
+
+    out = []
+    for ax in fig.axes:
+        fixed = {ax.patch, ax.title, ax._left_title, ax._right_title}
+        children = [a for a in ax.get_children() if a not in fixed and not isinstance(a, (Axis, Spine, Legend))]
+        out += sorted(children, key=lambda a: a.get_zorder())
+    return out
 
 
 class WidgetAppBox(widgets.VBox):
@@ -1005,7 +1029,7 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
     ax_qdot = fig.add_subplot(2, 1, 2, sharex=ax_q)
     fig.subplots_adjust(left=0.08, right=0.8, bottom=0.09, top=0.9, hspace=0.1)
     ax_q.tick_params(labelbottom=False)
-    panel = BlendPanel(ax_q, ax_qdot)
+    panel = BlendPanel(ax_q, ax_qdot, steady=True)
 
     defaults = {"A": wb.WingbeatParams(), "B": _default_second_beat()}
     controls, columns = {}, []
@@ -1033,7 +1057,8 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
         app.readout.value = _jumps_html(blend_jumps(first, second, limits, tb), dof_name)
 
     blend_column = widgets.VBox([widgets.HTML("<b>blend</b>"), controls["tb"], controls["dof"]])
-    return _make_app(fig, controls, update, [widgets.HBox([*columns, blend_column])])
+    # The curves, spans, marks and legends are redrawn over the cached axes (blitting, WidgetAppBox).
+    return _make_app(fig, controls, update, [widgets.HBox([*columns, blend_column])], moving=content_artists(fig))
 
 
 def _jumps_html(jumps: BlendJumps, dof: str) -> str:
