@@ -1,15 +1,13 @@
 """µs per simulation step per bird: numpy, interpreted, compiled, beside Pinocchio's ``aba``.
 
 Printed figures, not a timed test (DESIGN.md). Run ``python benchmarks/step.py``.
-The aerodynamics are ``workbench.feathers`` when it exists, else none
-(the table says which). Pinocchio (``pip install pin``) runs ``aba`` on the
+Pinocchio (``pip install pin``) runs ``aba`` on the
 same tree (``to_pinocchio`` imported from tests/test_dynamics.py) with the same external
 forces argument, in the same process.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import os
 import sys
 import tempfile
@@ -23,32 +21,11 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))  # the Pinocchio tree builder of the dynamics tests
 
 from workbench.birds import available_birds  # noqa: E402
+from workbench.feathers import build_feathers  # noqa: E402
 from workbench.simulate import build  # noqa: E402
 from workbench.skeleton import build_skeleton  # noqa: E402
 from workbench.wingbeat import targets  # noqa: E402
 from test_dynamics import to_pinocchio  # noqa: E402
-
-HAVE_FEATHERS = importlib.util.find_spec("workbench.feathers") is not None
-
-
-class _NoAero:
-    """No aerodynamics (used only when workbench.feathers is missing)."""
-
-    n_states, state_names = 0, ()
-
-    def __init__(self, skeleton):
-        self.n = skeleton.tree.n_bodies
-
-    def initial_state(self):
-        return numpy.zeros(0)
-
-    def wrenches(self, q, v, s, f, w):
-        import casadi
-
-        if isinstance(q, (casadi.SX, casadi.MX)):
-            return casadi.SX.zeros(self.n, 6), casadi.SX(0, 1)
-        return numpy.zeros((self.n, 6)), numpy.zeros(0)
-
 
 def best(fn, repeat=5):
     times = []
@@ -84,7 +61,7 @@ def main():
           f"{'ratio':>6s} {'beat ms':>8s} {'compile s':>9s}")
     for name in available_birds():
         sk = build_skeleton(name)
-        fm = feathers_of(sk)
+        fm = build_feathers(sk.bird, sk)
         print(f"{name}: aerodynamics {fm!r}")
         beat = sk.bird.default_wingbeat()
         t = time.perf_counter()
@@ -102,7 +79,7 @@ def main():
         print(f"{name:8s} {steps:10d} {npy_s * 1e6:10.0f} {interp_s * 1e6:10.1f} {comp_us:12.2f} {pin_us:11.2f} "
               f"{comp_us / pin_us:6.2f} {beat_s * 1e3:8.2f} {compile_s:9.1f}")
     sk = build_skeleton("eagle")
-    fm = feathers_of(sk)
+    fm = build_feathers(sk.bird, sk)
     comp = build(sk, feathers=fm, mode="compiled", cache_dir=cache)
     beat = sk.bird.default_wingbeat()
     x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
@@ -110,18 +87,6 @@ def main():
     print(f"eagle, 400-step beat (compiled): {s * 1e3:.2f} ms (target <= 8 ms)")
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
-
-def feathers_of(sk):
-    """The real FeatherModel if it can be built, else no aerodynamics (the table says which)."""
-    if HAVE_FEATHERS:
-        from workbench.errors import ParameterError
-        from workbench.feathers import build_feathers
-
-        try:
-            return build_feathers(sk.bird, sk)
-        except ParameterError as e:
-            print(f"  (no feathers: {e})")
-    return _NoAero(sk)
 
 if __name__ == "__main__":
     main()

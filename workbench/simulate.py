@@ -546,10 +546,6 @@ class Simulator:
     def _split(self, x):
         return x[0:21], x[21:41], x[41], x[42 : 42 + self.n_f]
 
-    def _accel(self, q, v, tau, fext, f):
-        """Everything the integrators need from one state; ``f`` holds the evaluator's functions."""
-        return f["rhs"](q, v, tau, fext)
-
     def _step_equations(self, x, p, t, wind, fn):
         """One step ``x -> x⁺`` from evaluator functions ``fn`` (numpy callables or CasADi Functions).
 
