@@ -18,6 +18,7 @@ dependencies:
   - pyvista>=0.43
   - imageio>=2.31         # animations: GIF
   - imageio-ffmpeg>=0.4.9 # animations: MP4 (bundles ffmpeg)
+  - tqdm>=4.66            # progress bars of workbench fly
   # lessons
   - jupyterlab>=4
   - ipykernel>=6

@@ -1,4 +1,15 @@
-"""Command line: ``workbench simulate`` flies a bird, ``workbench figures`` draws the paper's building blocks.
+"""Command line: ``workbench fly`` synthesizes a flight along a path, ``workbench simulate`` flies a bird's
+default wingbeats, ``workbench figures`` draws the paper's building blocks.
+
+``workbench fly eagle --path eagle-cruise --out results/eagle/eagle-cruise``
+synthesizes the flight (§6): each wingbeat is annealed (§5.2) against the
+objective (§5.1) along the scenario's path, committed, and the next one
+follows, until the bird reaches the path's end. A checkpoint is written after
+every wingbeat; ``--resume`` continues an interrupted run (even one killed
+with ``kill -9``) to the same result. It writes ``flight.npz`` and
+``summary.json`` (:mod:`workbench.synthesis`), summary plots (path against
+flight, speed, the objective per beat, the annealing of one beat) and an
+animation with wing-tip trails (MP4, GIF).
 
 ``workbench simulate --bird eagle --beats 6 --out results/eagle/flight``
 forward-simulates the bird's default wingbeat (Table 1) repeated ``--beats``
@@ -276,10 +287,130 @@ def _write_plots(out_dir: Path, sim, trajectory, beat, tips) -> list[Path]:
 # --- the command line --------------------------------------------------------------------
 
 
+class _Progress:
+    """Two tqdm bars: wingbeats (the path's arc length flown) and the current beat's iterations."""
+
+    def __init__(self, iterations: int):
+        from tqdm import tqdm
+
+        self._tqdm = tqdm
+        self.iterations = iterations
+        self.path_bar = None
+        self.beat_bar = None
+
+    def __call__(self, event, **info):
+        if event == "beat_start":
+            if self.path_bar is None:
+                self.path_bar = self._tqdm(total=round(info["length"], 1), desc="path (m)", unit="m", position=0, dynamic_ncols=True)
+            self.path_bar.n = round(min(info["s"], info["length"]), 1)
+            self.path_bar.set_postfix_str(f"beat {info['index']}, t = {info['time']:.2f} s")
+            self.beat_bar = self._tqdm(total=self.iterations, desc=f"beat {info['index']}", unit="it", position=1, leave=False, dynamic_ncols=True)
+        elif event == "iteration" and self.beat_bar is not None:
+            self.beat_bar.n = info["k"]
+            self.beat_bar.set_postfix_str(f"best E {info['best']:.4g}")
+            self.beat_bar.refresh()
+        elif event == "beat_end":
+            r = info["record"]
+            if self.beat_bar is not None:
+                self.beat_bar.close()
+            self.path_bar.write(
+                f"beat {r.index}: {1 / r.duration:.2f} Hz, E {r.value_start:.4g} -> {r.value:.4g}, "
+                f"off the path {r.deviation:.2f} m, speed error {r.speed_error:+.2f} m/s ({r.wall_time:.1f} s)"
+            )
+            self.path_bar.n = round(r.s, 1)
+            self.path_bar.refresh()
+
+    def close(self):
+        for bar in (self.beat_bar, self.path_bar):
+            if bar is not None:
+                bar.close()
+
+
+def fly_path(
+    bird_name: str,
+    path_name: str,
+    out_dir: Path,
+    *,
+    seed: int = 0,
+    iterations: int = 1000,
+    resume: bool = False,
+    workers: int = 2,
+    animation: bool = True,
+    slowdown: float = 2.0,
+) -> list[Path]:
+    """Synthesize a flight along a scenario's path and write results, plots and animation (module docstring)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from workbench import synthesis
+    from workbench.birds import load_bird
+    from workbench.errors import ParameterError
+    from workbench.path import load_scenario
+    from workbench.simulate import build
+    from workbench.viz import scene
+    from workbench.viz import synthesis as synthesis_viz
+
+    if iterations < 1:
+        raise ParameterError("--iterations", iterations, "a whole number of annealing iterations >= 1")
+    bird = load_bird(bird_name)
+    scenario = load_scenario(path_name)
+    _say(f"building the {bird.name} simulator (a first compiled run spends 5-10 s in gcc; cached afterwards)")
+    sim = build(bird)
+    _say(
+        f"synthesizing {scenario.name}: {scenario.path.length:.1f} m, {scenario.flight_time:.1f} s nominal, "
+        f"{iterations} annealing iterations per wingbeat, seed {seed}, {workers} worker(s); checkpoints in {out_dir}"
+    )
+    progress = _Progress(iterations)
+    try:
+        result = synthesis.synthesize(
+            bird, scenario, out=out_dir, resume=resume, simulator=sim, progress=progress, iterations=iterations, seed=seed, workers=workers
+        )
+    finally:
+        progress.close()
+    npz, summary_path = result.save(out_dir, feather_forces_every=max(1, int(round(0.02 / sim.dt))), simulator=sim)
+    written = [npz, summary_path]
+    figures = {
+        "flight-summary.png": synthesis_viz.plot_flight_summary(result),
+        "annealing-first-beat.png": synthesis_viz.plot_annealing(result, beat=0),
+    }
+    for name, fig in figures.items():
+        fig.savefig(out_dir / name, dpi=110)
+        plt.close(fig)
+        written.append(out_dir / name)
+    if animation and len(result.trajectory.times) > 1:
+        traj = result.trajectory
+        tips = scene.wingtip_paths(sim, traj, every=max(1, len(traj.times) // 600))
+        _say(f"rendering the animation ({len(traj.times)} states, {slowdown:g}x slower than real time)")
+        written.append(scene.animate_flight(sim, traj, out_dir / "flight.mp4", fps=30, slowdown=slowdown, trails=tips))
+        written.append(scene.animate_flight(sim, traj, out_dir / "flight.gif", fps=10, slowdown=slowdown, window_size=(480, 272), trails=tips))
+    s = result.summary()
+    _say(
+        f"{s['status']}: {s['beats']} wingbeats, {s['flight_time_s']:.2f} s of flight in {s['wall_time_s'] / 60:.1f} min "
+        f"(paper: {s['reference']['paper_optimization_time_min']:.0f} min for its full path); final deviation "
+        f"{s['final_deviation_m']:.2f} m, rms speed error {s['rms_speed_error_m_per_s']:.2f} m/s; cruise wingbeat "
+        f"{s['cruise_wingbeat_frequency_hz']:.2f} Hz (Pennycuick 1996: {s['reference']['pennycuick_1996_hz']:.2f} Hz)"
+    )
+    if s["message"]:
+        _say(s["message"])
+    return written
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="workbench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
     bird_help = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file (default: eagle)"
+
+    fly_cmd = commands.add_parser("fly", help="synthesize a flight along a path (§6): anneal every wingbeat; results, plots, animation")
+    fly_cmd.add_argument("bird", help="a bundled bird name (eagle, raven, sparrow) or the path of a bird file")
+    fly_cmd.add_argument("--path", required=True, help="a bundled scenario (e.g. eagle-cruise, eagle-full; see birds/paths/) or a scenario file")
+    fly_cmd.add_argument("--seed", type=int, default=0, help="annealing seed; the same seed gives the same flight (default: 0)")
+    fly_cmd.add_argument("--iterations", type=int, default=1000, help="annealing iterations per wingbeat (default: 1000, §5.2)")
+    fly_cmd.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>/<path>)")
+    fly_cmd.add_argument("--resume", action="store_true", help="continue an interrupted run from the checkpoint in --out")
+    fly_cmd.add_argument("--workers", type=int, default=2, help="candidates evaluated at once; the result does not depend on it (default: 2)")
+    fly_cmd.add_argument("--no-animation", action="store_true", help="skip the MP4/GIF")
 
     simulate = commands.add_parser("simulate", help="fly a bird's default wingbeats; write trajectory, plots, animation")
     simulate.add_argument("--bird", default="eagle", help=bird_help)
@@ -304,7 +435,13 @@ def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     stem = Path(args.bird).stem
     try:
-        if args.command == "simulate":
+        if args.command == "fly":
+            out = args.out or Path("results") / stem / Path(args.path).stem
+            written = fly_path(
+                args.bird, args.path, out, seed=args.seed, iterations=args.iterations, resume=args.resume, workers=args.workers, animation=not args.no_animation
+            )
+            complete = True
+        elif args.command == "simulate":
             out = args.out or Path("results") / stem / "flight"
             written, complete = fly(args.bird, args.beats, out, mode=args.mode, dt=args.dt, slowdown=args.slowdown, plain_pd=args.plain_pd)
         else:

@@ -264,12 +264,14 @@ def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detai
     overlap scale ``s`` (§4.4), which depends on every feather's tip, so they
     are computed here for ``s = 1`` together with the tip, and scaled after
     (:func:`_rate`). Returns ``(tip, force, moment about the link origin,
-    load torques, spring torques, spring slopes)``: per bend ``j`` the aerodynamic moment
+    load torques, spring torques, spring slopes, details, backward speed)``: per bend ``j`` the aerodynamic moment
     ``τ_j`` of segment ``j`` and all outboard of it about ``j``'s bend axis
     and ``k_j (1 + (θ_j/θ_ref)²) θ_j``, then for a twisting feather the twist's
     ``lever · Σ N`` and ``k_t (1 + (ψ/ψ_ref)²) ψ``; the slopes are those
     springs' derivatives ``k (1 + 3 (θ/θ_ref)²)``. With ``detail``, per
-    segment ``(centre, lift, drag, θ)`` (unscaled, link frame).
+    segment ``(centre, lift, drag, θ)`` (unscaled, link frame). ``backward``
+    is §5.1's ``b_j``: the end vane segment's speed through the air along its
+    shaft (root to tip), 0 when it moves the other way.
     """
     e, nb, ob, axis = _feather_frame(c, drive, psi)
     segs = _feather_segments(c, e, nb, ob, theta)
@@ -286,6 +288,12 @@ def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detai
             normal_sum = normal_sum + _dot(F, n_j)
         if detail:
             details.append((ac, lift, drag, aoa))
+    # §5.1 E_f: the speed b of the end vane segment through the air along its shaft (the
+    # feather's "backward", root to tip), positive when it moves that way, else 0.
+    P_end, tip_end, ac_end, _ = segs[-1]
+    shaft_end = _mul(1.0 / c.h, _sub(tip_end, P_end))
+    v_air_end = _sub(wind_b, _add(u, _cross(w, ac_end)))
+    backward = np.maximum(-_dot(v_air_end, shaft_end), 0.0)
     # Suffix sums: the load outboard of each segment's root bends it.
     load, spring, slope = [None] * len(segs), [None] * len(segs), [None] * len(segs)
     SF, SM = forces[-1], moments[-1]
@@ -302,7 +310,7 @@ def _feather_loads(c, drive, theta, psi, u, w, wind_b, rho, cl, cd, twist, detai
         load.append(c.lever * normal_sum)
         spring.append(c.kt * (1.0 + r * r) * psi)
         slope.append(c.kt * (1.0 + 3.0 * r * r))
-    return segs[-1][1], SF, SM, load, spring, slope, details
+    return segs[-1][1], SF, SM, load, spring, slope, details, backward
 
 
 def _rate(load, spring, scale, inv_damping):
@@ -585,7 +593,7 @@ class FeatherModel:
             if size != n:
                 raise ParameterError(f"{name}.shape", a.shape, f"{n} entries")
         if sym:
-            fext, rates, _ = self.casadi_function()(*args)
+            fext, rates = self.casadi_function()(*args)[:2]
             return fext, rates
         f_ext, rates, _ = self._numpy_wrenches(q, v, float(tail_spread), x, wind)
         return f_ext, rates
@@ -602,7 +610,7 @@ class FeatherModel:
         """
         if np.is_casadi(q, v, tail_spread, feather_state, wind_w):
             to_col = lambda a: a if np.is_casadi(a) else _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
-            return tuple(self.casadi_function()(*(to_col(a) for a in (q, v, tail_spread, feather_state, wind_w))))
+            return tuple(self.casadi_function()(*(to_col(a) for a in (q, v, tail_spread, feather_state, wind_w)))[:3])
         self.wrenches(q, v, tail_spread, feather_state, wind_w)  # the checks
         q, v, x, wind = (_numpy.asarray(a, dtype=float).reshape(-1) for a in (q, v, feather_state, wind_w))
         return self._numpy_wrenches(q, v, float(tail_spread), x, wind)
@@ -613,7 +621,7 @@ class FeatherModel:
         f_ext = _numpy.zeros((tree.n_bodies, 6))
         rates = _numpy.zeros(self.n_states)
         stiffness = _numpy.zeros(self.n_states)
-        for g, scale, (_, force, moment, load, spring, slope, _) in loads:
+        for g, scale, (_, force, moment, load, spring, slope, _, _) in loads:
             f_ext[g.body, :3] += scale * _numpy.sum(_numpy.stack(force, -1), axis=0)
             f_ext[g.body, 3:] += scale * _numpy.sum(_numpy.stack(moment, -1), axis=0)
             rate = _rate(_numpy.stack(load, -1), _numpy.stack(spring, -1), scale, g.inv_damping)
@@ -663,7 +671,7 @@ class FeatherModel:
             raise ParameterError("feather_state.shape", x.shape, f"{self.n_states} entries")
         loads, R, p = self._numpy_loads(q, v, float(tail_spread), x, wind, detail=True)
         out = {}
-        for g, scale, (*_, details) in loads:
+        for g, scale, (*_, details, _) in loads:
             Rb, pb = _numpy.asarray(R[g.body]), _numpy.asarray(p[g.body]).reshape(3)
             stack = lambda vecs: _numpy.stack([_numpy.stack(vec, -1) for vec in vecs], axis=1)  # (F, K, 3)  # noqa: E731
             centres = stack([d[0] for d in details]) @ Rb.T + pb
@@ -672,6 +680,20 @@ class FeatherModel:
             aoa = _numpy.stack([_numpy.broadcast_to(d[3], (g.count,)) for d in details], axis=1)
             out[g.name] = SegmentLoads(centres, lift, drag, aoa)
         return MappingProxyType(out)
+
+    def backward_speeds(self, q, v, tail_spread, feather_state, wind_w) -> _numpy.ndarray:
+        """§5.1's ``b_j`` of every feather, :attr:`feather_names` order (m/s, ≥ 0; numpy).
+
+        The speed of the feather's end vane segment through the air along its
+        shaft (root to tip: the feather's "backward"), 0 when it moves the
+        other way. ``E_f`` penalizes the largest ``b_j²`` at each instant; the
+        compiled step returns that maximum (``casadi_function``'s fourth output).
+        """
+        q, v, x, wind = (_numpy.asarray(a, dtype=float).reshape(-1) for a in (q, v, feather_state, wind_w))
+        if x.size != self.n_states:
+            raise ParameterError("feather_state.shape", x.shape, f"{self.n_states} entries")
+        loads = self._numpy_loads(q, v, float(tail_spread), x, wind)
+        return _numpy.concatenate([_numpy.broadcast_to(res[-1], (g.count,)) for g, _, res in loads])
 
     # -- the traced kernel -----------------------------------------------------------------
 
@@ -696,10 +718,10 @@ class FeatherModel:
         c_s, d_s, th_s, psi_s = SX.sym("c", n_c), SX.sym("drive"), SX.sym("theta", K), SX.sym("psi")
         u_s, w_s, wb_s = SX.sym("u", 3), SX.sym("w", 3), SX.sym("wind_b", 3)
         comp = lambda a: (a[0], a[1], a[2])  # noqa: E731
-        tip, F, M, load, spring, slope, _ = _feather_loads(
+        tip, F, M, load, spring, slope, _, backward = _feather_loads(
             _Columns(c_s, K, twist), d_s, th_s, psi_s if twist else 0.0, comp(u_s), comp(w_s), comp(wb_s), self.rho, self.bird.lift, self.bird.drag, twist
         )
-        outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring), _ca.vertcat(*slope)]
+        outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring), _ca.vertcat(*slope), backward]
         return _ca.Function("feather_load", [c_s, d_s, th_s, psi_s, u_s, w_s, wb_s], outs)
 
     def _build_casadi(self):
@@ -750,7 +772,9 @@ class FeatherModel:
         scales = scale_fn(*[outs[0] for _, _, _, outs in kinds])
 
         F_parts, M_parts, rate_parts, stiffness_parts, rate_index, owners = [], [], [], [], [], []
-        for twist, gs, n, (_, Fu, Mu, load, spring, slope) in kinds:
+        backward_sq = []
+        for twist, gs, n, (_, Fu, Mu, load, spring, slope, backward) in kinds:
+            backward_sq.append(_ca.mmax(backward * backward))
             per = [g for g in gs for _ in range(g.count)]
             scale = _ca.reshape(scales[[row_keys.index(self._row_of(g)) for g in per]], 1, n)
             F_parts.append(Fu * _ca.repmat(scale, 3, 1))
@@ -772,9 +796,9 @@ class FeatherModel:
         return _ca.Function(
             "feather_wrenches",
             [Q, V, S, X, W],
-            [f_ext, rates, stiffness],
+            [f_ext, rates, stiffness, _ca.mmax(_ca.vertcat(*backward_sq))],
             ["q", "v", "tail_spread", "feather_state", "wind_w"],
-            ["f_ext", "feather_rate", "feather_stiffness"],
+            ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"],
         )
 
     def geometry(self, q, tail_spread, feather_state) -> FeatherGeometry:
@@ -819,7 +843,7 @@ class FeatherModel:
         """d(feather_rate)/d(feather_state) at a numeric state (exact, via CasADi), (n_states, n_states), 1/s."""
         x_s = _ca.MX.sym("x", self.n_states)
         f = lambda a: _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
-        _, rate, _ = self.casadi_function()(f(q), f(v), float(tail_spread), x_s, f(wind_w))
+        rate = self.casadi_function()(f(q), f(v), float(tail_spread), x_s, f(wind_w))[1]
         jac = _ca.Function("feather_jacobian", [x_s], [_ca.jacobian(rate, x_s)])
         return _numpy.asarray(jac(_numpy.asarray(feather_state, dtype=float)))
 

@@ -79,6 +79,7 @@ __all__ = [
     "INTEGRATORS",
     "N_BEAT",
     "N_P",
+    "N_Y",
     "Gust",
     "Wind",
     "Trajectory",
@@ -104,6 +105,12 @@ N_P = 2 * N_BEAT + 3
 _NO_TRANSITION = 1.0e6
 
 _TAIL_SPREAD = CONTROLLED_DOFS.index("tail_spread")
+
+_N_TORQUES = len(TREE_DOFS)
+
+#: Entries of the step's output ``y``: aerodynamic force (world, 3), the
+#: applied joint torques (14, TREE_DOFS order) and ``max_j b_j²`` (1, §5.1 E_f).
+N_Y = 3 + _N_TORQUES + 1
 
 
 # --- wind -----------------------------------------------------------------------------
@@ -309,6 +316,13 @@ class Trajectory:
         Total aerodynamic force on the bird (world, N) at the start of each step.
     wind : ndarray (n, 3), optional
         The wind (world, m/s) each step was taken in.
+    joint_torques : ndarray (n, 14), optional
+        The torques the PD controllers applied on the tree joints during each
+        step (N m, TREE_DOFS order; with stable PD the implicit law's, i.e.
+        including its armature term), for §5.1's E_u and the results files.
+    feather_backward_sq : ndarray (n,), optional
+        ``max_j b_j²`` over the feathers at each step's start (m²/s²), §5.1's E_f
+        integrand (:meth:`workbench.feathers.FeatherModel.backward_speeds`).
     """
 
     times: _numpy.ndarray
@@ -316,6 +330,8 @@ class Trajectory:
     names: tuple
     aero_force: _numpy.ndarray
     wind: _numpy.ndarray | None = None
+    joint_torques: _numpy.ndarray | None = None
+    feather_backward_sq: _numpy.ndarray | None = None
 
     def __getitem__(self, name):
         """The time series of one state entry by name (``traj["elbow_bend_left"]``)."""
@@ -549,9 +565,11 @@ class Simulator:
     def _step_equations(self, x, p, t, wind, fn):
         """One step ``x -> x⁺`` from evaluator functions ``fn`` (numpy callables or CasADi Functions).
 
-        ``fn``: ``targets(p, t) -> (q*, q̇*)``, ``aero(q, v, s, f, wind) -> (f_ext, f_rate, f_stiffness, F_w)``,
+        ``fn``: ``targets(p, t) -> (q*, q̇*)``, ``aero(q, v, s, f, wind) -> (f_ext, f_rate, f_stiffness, F_w, max b²)``,
         ``rhs(q, v, tau, f_ext) -> v̇``, ``config(q, v) -> q after dt``,
-        ``qdot(q, v) -> dq/dt``. Returns ``(x⁺, F_w)``.
+        ``qdot(q, v) -> dq/dt``. Returns ``(x⁺, y)``, ``y`` = (:data:`N_Y`,):
+        the aerodynamic force (world, 3), the applied joint torques (14) and
+        the feathers' largest squared backward speed (1), all at the step's start.
         """
         dt = self.dt
         sk = self.skeleton
@@ -564,8 +582,8 @@ class Simulator:
             def deriv(tk, qk, vk, sk_, fk):
                 qs, qds = fn["targets"](p, tk)
                 tau = sk.pd_torques(qk, vk, qs, qds)
-                fext, frate, _, force = fn["aero"](qk, vk, sk_, fk, wind)
-                return fn["qdot"](qk, vk), fn["rhs"](qk, vk, tau, fext), qds[_TAIL_SPREAD] + a * (qs[_TAIL_SPREAD] - sk_), frate, force
+                fext, frate, _, force, back = fn["aero"](qk, vk, sk_, fk, wind)
+                return fn["qdot"](qk, vk), fn["rhs"](qk, vk, tau, fext), qds[_TAIL_SPREAD] + a * (qs[_TAIL_SPREAD] - sk_), frate, _cat([force, tau[6:], back])
 
             k1 = deriv(t, q, v, s, feat)
             k2 = deriv(t + dt / 2, q + dt / 2 * k1[0], v + dt / 2 * k1[1], s + dt / 2 * k1[2], feat + dt / 2 * k1[3])
@@ -577,7 +595,7 @@ class Simulator:
             quat = quat / np.sqrt(quat[0] ** 2 + quat[1] ** 2 + quat[2] ** 2 + quat[3] ** 2)
             return _cat([q1[0:3], quat, q1[7:], v1, s1, f1]), k1[4]
 
-        fext, frate, fstiff, force = fn["aero"](q, v, s, feat, wind)
+        fext, frate, fstiff, force, back = fn["aero"](q, v, s, feat, wind)
         if self.stable_pd:
             # Tan, Liu & Turk 2011: the PD law at the end of the step; its v̇ terms are the armature.
             qs, qds = fn["targets"](p, t + dt)
@@ -587,22 +605,31 @@ class Simulator:
             qs, qds = fn["targets"](p, t)
             tau = sk.pd_torques(q, v, qs, qds)
         vdot = fn["rhs"](q, v, tau, fext)
+        if self.stable_pd:  # the torque the implicit law applies: its armature term moved back out
+            armature = _ca.DM(self.armature) if np.is_casadi(vdot) else _numpy.asarray(self.armature)
+            tau = tau[6:] - armature * vdot[6:]
+        else:
+            tau = tau[6:]
         v1 = v + dt * vdot
         q1 = fn["config"](q, v1)
         # Backward Euler of the tail spread's linear first-order law: stable for any dt.
         s1 = (s + dt * (qds[_TAIL_SPREAD] + a * qs[_TAIL_SPREAD])) / (1.0 + dt * a)
         # The feathers linearly implicitly in their springs (stable for any dt, FeatherModel.evaluate).
         f1 = feat + dt * frate / (1.0 + dt * fstiff)
-        return _cat([q1, v1, s1, f1]), force
+        return _cat([q1, v1, s1, f1]), _cat([force, tau, back])
 
     def _aero_numpy(self, q, v, s, feat, wind):
+        back = 0.0
         if hasattr(self.feathers, "evaluate"):
             fext, frate, fstiff = self.feathers.evaluate(q, v, s, feat, wind)
+            if hasattr(self.feathers, "backward_speeds") and getattr(self.feathers, "n_feathers", 1):
+                back = float(_numpy.max(self.feathers.backward_speeds(q, v, s, feat, wind) ** 2))
         else:  # a stand-in model with wrenches() only: explicit feathers
             fext, frate = self.feathers.wrenches(q, v, s, feat, wind)
             fstiff = _numpy.zeros(self.n_f)
         fext = _numpy.asarray(fext, dtype=float)
-        return fext, _numpy.asarray(frate, dtype=float).reshape(-1), _numpy.asarray(fstiff, dtype=float).reshape(-1), self._world_force(q, fext)
+        force = _numpy.asarray(self._world_force(q, fext), dtype=float).reshape(3)
+        return fext, _numpy.asarray(frate, dtype=float).reshape(-1), _numpy.asarray(fstiff, dtype=float).reshape(-1), force, _numpy.array([back])
 
     def _world_force(self, q, fext):
         """Sum of the links' aerodynamic forces rotated to the world (3,)."""
@@ -621,12 +648,17 @@ class Simulator:
             "qdot": configuration_derivative,
         }
 
-    def step(self, x, p, t, wind=(0.0, 0.0, 0.0)):
-        """One step on numpy (the reference path): ``(x⁺ (n_x,), aero force world (3,))``."""
+    def step(self, x, p, t, wind=(0.0, 0.0, 0.0), outputs=False):
+        """One step on numpy (the reference path): ``(x⁺ (n_x,), aero force world (3,))``.
+
+        With ``outputs``, the second item is the whole step output ``y``
+        (:data:`N_Y`,): force, applied joint torques, largest squared feather backward speed.
+        """
         x = _numpy.asarray(x, dtype=float)
         p = _numpy.asarray(p, dtype=float)
-        x1, force = self._step_equations(x, p, float(t), _numpy.asarray(wind, dtype=float), self._numpy_functions())
-        return x1, _numpy.asarray(force, dtype=float).reshape(3)
+        x1, y = self._step_equations(x, p, float(t), _numpy.asarray(wind, dtype=float), self._numpy_functions())
+        y = _numpy.asarray(y, dtype=float).reshape(-1)
+        return (x1, y) if outputs else (x1, y[:3])
 
     # -- the traced step -----------------------------------------------------------------
 
@@ -650,13 +682,13 @@ class Simulator:
             # The feather kernel mapped over the feathers (a loop in C, see FeatherModel.casadi_function).
             MX = _ca.MX
             qm, vm, sm, fm, wm = MX.sym("q", nq), MX.sym("v", nv), MX.sym("s"), MX.sym("f", nf), MX.sym("wind", 3)
-            fext, frate, fstiff = self.feathers.casadi_function()(qm, vm, sm, fm, wm)
-            aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, world_fn(qm, fext)])
+            fext, frate, fstiff, back = self.feathers.casadi_function()(qm, vm, sm, fm, wm)
+            aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, world_fn(qm, fext), back])
         else:  # a stand-in model that only offers wrenches(): trace it in SX
             fext, frate = self.feathers.wrenches(q, v, s, f, w)
             fext = _ca.SX(fext) if not isinstance(fext, SX) else fext
             frate = _ca.reshape(_ca.SX(frate), nf, 1) if nf else SX(0, 1)
-            aero_fn = _ca.Function("aero", [q, v, s, f, w], [fext, frate, SX.zeros(nf, 1), world_fn(q, fext)])
+            aero_fn = _ca.Function("aero", [q, v, s, f, w], [fext, frate, SX.zeros(nf, 1), world_fn(q, fext), SX.zeros(1, 1)])
 
         tau = SX.sym("tau", nv)
         rhs_fn = _ca.Function("rhs", [q, v, tau, fe], [forward_dynamics(self.tree, q, v, tau, fe, self.gravity, self.armature)])
@@ -672,8 +704,8 @@ class Simulator:
 
         fns = {"targets": call(targets_fn), "aero": call(aero_fn), "rhs": call(rhs_fn), "config": call(config_fn), "qdot": call(qdot_fn)}
         X, P, T, U = _ca.MX.sym("x", self.n_x), _ca.MX.sym("p", N_P), _ca.MX.sym("t"), _ca.MX.sym("u", 3)
-        x1, force = self._step_equations(X, P, T, U, fns)
-        return _ca.Function("bird_step", [X, P, T, U], [x1, force], ["x", "p", "t", "u"], ["x_next", "aero_force"])
+        x1, y = self._step_equations(X, P, T, U, fns)
+        return _ca.Function("bird_step", [X, P, T, U], [x1, y], ["x", "p", "t", "u"], ["x_next", "outputs"])
 
     # -- looking inside a rollout (numpy) ---------------------------------------------------
 
@@ -806,11 +838,40 @@ class Simulator:
         winds = wind.at(times[:-1]).reshape(n_steps, 3)
         states = _numpy.empty((n_steps + 1, self.n_x))
         states[0] = x0
-        forces = _numpy.zeros((n_steps, 3))
+        outputs = _numpy.zeros((n_steps, N_Y))
         for k0, k1, p in segments:
             if k1 > k0:
-                self._run(states, forces, times, winds, k0, k1, p)
-        return Trajectory(times, states, self.names, forces, winds)
+                self._run(states, outputs, times, winds, k0, k1, p)
+        return self._trajectory(times, states, outputs, winds)
+
+    def rollout(self, p, x0, t0, duration, wind=None) -> Trajectory:
+        """Roll out ``duration`` seconds from ``x0`` at absolute time ``t0`` under one packed ``p``.
+
+        The building block of the synthesis loop (§6): ``p`` from
+        :func:`beat_parameters` holds the previous beat, the beat being
+        optimized, their transition and blend half-width, so a rollout may
+        start inside the blend window (``t0 = tT - tb``, §4.3).
+        """
+        p = _numpy.asarray(p, dtype=float).reshape(-1)
+        if p.size != N_P:
+            raise ParameterError("p.shape", p.shape, f"({N_P},) from beat_parameters")
+        wind = _as_wind(wind)
+        x0 = _numpy.asarray(x0, dtype=float).reshape(-1)
+        if x0.size != self.n_x:
+            raise ParameterError("x0.shape", x0.shape, f"({self.n_x},)")
+        n_steps = int(round(float(duration) / self.dt))
+        if n_steps < 1:
+            raise ParameterError("duration", duration, f"at least one step ({self.dt} s)")
+        times = float(t0) + self.dt * _numpy.arange(n_steps + 1)
+        winds = wind.at(times[:-1]).reshape(n_steps, 3)
+        states = _numpy.empty((n_steps + 1, self.n_x))
+        states[0] = x0
+        outputs = _numpy.zeros((n_steps, N_Y))
+        self._run(states, outputs, times, winds, 0, n_steps, p)
+        return self._trajectory(times, states, outputs, winds)
+
+    def _trajectory(self, times, states, outputs, winds):
+        return Trajectory(times, states, self.names, outputs[:, 0:3], winds, outputs[:, 3 : 3 + _N_TORQUES], outputs[:, 3 + _N_TORQUES])
 
     def _segments(self, beats, starts, t0, n_steps):
         """``(first step, end step, p)`` per beat pair; switches at mid-beat, outside every blend window."""
@@ -827,7 +888,7 @@ class Simulator:
             k_begin = k_end
         return out
 
-    def _run(self, states, forces, times, winds, k0, k1, p):
+    def _run(self, states, outputs, times, winds, k0, k1, p):
         if self.stepper is not None:
             try:
                 X, Y = rollout(
@@ -836,17 +897,17 @@ class Simulator:
             except SimulationDiverged as e:
                 raise self._shifted(e, states, k0) from None
             states[k0 + 1 : k1 + 1] = X[1:]
-            forces[k0:k1] = Y
+            outputs[k0:k1] = Y
             return
         fns = self._numpy_functions()
         with _numpy.errstate(all="ignore"):
             for k in range(k0, k1):
                 try:
-                    x1, force = self._step_equations(states[k], p, float(times[k]), winds[k], fns)
+                    x1, y = self._step_equations(states[k], p, float(times[k]), winds[k], fns)
                 except ParameterError:  # a non-finite intermediate (e.g. f_ext) caught by a checked input
-                    x1, force = _numpy.full(self.n_x, _numpy.nan), _numpy.full(3, _numpy.nan)
+                    x1, y = _numpy.full(self.n_x, _numpy.nan), _numpy.full(N_Y, _numpy.nan)
                 states[k + 1] = x1
-                forces[k] = _numpy.asarray(force, dtype=float).reshape(3)
+                outputs[k] = _numpy.asarray(y, dtype=float).reshape(N_Y)
                 bad = ~_numpy.isfinite(x1) | (_numpy.abs(x1) > self.bound)
                 if bad.any():
                     self._diverged(states, k + 1, bad, times)

@@ -1,0 +1,750 @@
+"""Flight synthesis: wingbeat after wingbeat along a path (§6), with checkpoints.
+
+The loop of §6::
+
+    q0 <- p(0), q̇0 <- v(0), u0 <- null
+    repeat
+        build p', v' from q0                                (merging path, §6)
+        u1 <- argmin_u E(S(q0, q̇0, F, τ_b(u0, u), t), p', v')  (annealing, §5.2)
+        [q0, q̇0] <- S(q0, q̇0, F, τ_b(u0, u1), uT - tb)
+        u0 <- u1
+    until q0 reaches the end of p
+
+Timing (§4.3). Beat ``k`` starts at its transition ``T_k`` (``T_0 = 0``) and
+lasts ``u_T``. Its PD targets blend out of the previous beat over
+``[T_k - tb, T_k + tb]``, so the committed state of the loop sits at
+``t_s = T_k - tb``, where the blend starts: every candidate's simulation
+restarts there, and E judges the window ``[t_s, T_k + u_T]`` (the whole
+stretch the candidate shapes). The accepted beat is then committed up to
+the next beat's restart ``T_{k+1} - tb'``: for the first beat ``u_T - tb'``
+as §6 prints it; later beats commit ``u_T`` from their own restart.
+
+Choices the paper leaves open (arguments of :class:`SynthesisSettings`):
+
+* ``tb`` of a transition is a quarter of the previous beat
+  (:func:`workbench.wingbeat.default_blend_half_width` needs both beats, but
+  the restart time must be known before the next beat is chosen); the next
+  beat is then kept at least ``2 tb`` long, as a blend requires.
+* The beat duration is searched in ``duration_range`` times the bird's
+  reference wingbeat period (default 0.7-1.4). With Table 1's whole range
+  (20 ms - 2 s) annealing drives ``u_T`` to 20 ms: E, measured at the end of
+  the beat, is smallest for the shortest window (measured: eagle cruise,
+  E 3781 -> 17 with ``u_T`` = 20 ms).
+* Symmetric beats (17 parameters) for planar scenarios without side wind,
+  asymmetric (27) otherwise (turns, gusts).
+* A run stops when the bird's closest path point is within ``end_margin``
+  of the path's end ("reached_end"), when the flight time passes
+  ``time_limit_factor`` times the path's nominal time ("time_limit"), or when
+  no candidate of a beat can be simulated ("diverged"). A bird that cannot
+  follow keeps flying as well as it can; its deviation is recorded per beat
+  and beats farther than ``lost_distance`` from the path are reported.
+
+Determinism and checkpoints: beat ``k`` anneals with the seed
+``SeedSequence([seed, k])``, and the loop's whole state is written after
+every beat (``checkpoint.npz``, atomically). A run killed at any moment
+(even ``kill -9``) and resumed from its checkpoint ends with the same
+result, bit for bit, as an uninterrupted run with the same seed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import os
+import time
+from pathlib import Path
+from typing import Callable
+
+import numpy as _numpy
+
+from workbench.anneal import STEP, TEMPERATURE_SCALE, anneal
+from workbench.birds import Bird, load_bird
+from workbench.errors import ParameterError, SimulationDiverged, WorkbenchError
+from workbench.objective import TERMS, evaluate
+from workbench.path import FlightPath, Scenario, desired_orientation, load_scenario, merging_path
+from workbench.simulate import N_Y, Gust, Simulator, Trajectory, Wind, beat_parameters, build
+from workbench.wingbeat import WingbeatParams
+
+__all__ = [
+    "FORMAT_VERSION",
+    "SynthesisSettings",
+    "BeatRecord",
+    "FlightResult",
+    "CheckpointError",
+    "synthesize",
+    "load_result",
+    "initial_flight_state",
+    "pennycuick_frequency",
+]
+
+#: Version of the results files (``flight.npz`` + ``summary.json``) and of the checkpoint.
+FORMAT_VERSION = 1
+_CHECKPOINT = "checkpoint.npz"
+
+
+class CheckpointError(WorkbenchError, RuntimeError):
+    """A checkpoint cannot be resumed: unreadable, or written by a different bird, path or setting."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SynthesisSettings:
+    """How a flight is synthesized (see the module docstring for each choice)."""
+
+    iterations: int = 1000  #: annealing iterations per wingbeat (§5.2)
+    seed: int = 0
+    workers: int = 2  #: candidates evaluated at once (exact speculative annealing, :mod:`workbench.anneal`)
+    step: float = STEP
+    temperature_scale: float = TEMPERATURE_SCALE
+    duration_range: tuple = (0.7, 1.4)  #: beat duration bounds, times the bird's reference period
+    symmetric: bool | None = None  #: None: symmetric beats for planar scenarios without side wind
+    time_limit_factor: float = 1.6
+    end_margin: float | None = None  #: m; default a quarter of a reference beat's travel at the end speed
+    lost_distance: float | None = None  #: m; default 3 wing spans
+    max_beats: int | None = None
+
+    def __post_init__(self):
+        if int(self.iterations) != self.iterations or self.iterations < 0:
+            raise ParameterError("iterations", self.iterations, "a whole number ≥ 0")
+        if int(self.workers) != self.workers or self.workers < 1:
+            raise ParameterError("workers", self.workers, "a whole number ≥ 1")
+        lo, hi = self.duration_range
+        if not (0 < lo < hi):
+            raise ParameterError("duration_range", self.duration_range, "(lo, hi) with 0 < lo < hi, times the reference period")
+        if self.max_beats is not None and self.max_beats < 1:
+            raise ParameterError("max_beats", self.max_beats, "a positive number of beats")
+
+    def fingerprint(self) -> dict:
+        """The settings that change the result (``workers`` does not)."""
+        d = dataclasses.asdict(self)
+        d.pop("workers")
+        d["duration_range"] = list(d["duration_range"])
+        return d
+
+
+@dataclasses.dataclass(frozen=True)
+class BeatRecord:
+    """One synthesized wingbeat."""
+
+    index: int
+    start: float  #: ``T_k``, s
+    restart: float  #: ``t_s``, the state the annealing started from, s
+    params: _numpy.ndarray  #: (27,) WingbeatParams.to_vector()
+    symmetric: bool
+    value: float  #: E of the chosen beat
+    terms: _numpy.ndarray  #: (6,) E_p ... E_f
+    value_start: float  #: E of the beat annealing started from
+    deviation: float  #: m, distance of the trunk from p at the end of the committed stretch
+    speed_error: float  #: m/s, |q̇_p| - v(s) there
+    s: float  #: arc length of the closest path point there
+    acceptance_rate: float
+    evaluations: int
+    wall_time: float  #: s
+    history_values: _numpy.ndarray  #: (iterations,) E of every candidate
+    history_terms: _numpy.ndarray  #: (iterations, 6)
+    history_accepted: _numpy.ndarray  #: (iterations,) bool
+    history_temperature: _numpy.ndarray  #: (iterations,)
+    history_index: _numpy.ndarray  #: (iterations,) parameter moved
+    history_candidates: _numpy.ndarray  #: (iterations, d)
+
+    @property
+    def beat(self) -> WingbeatParams:
+        return WingbeatParams.from_vector(self.params)
+
+    @property
+    def duration(self) -> float:
+        return float(self.params[WingbeatParams.names().index("uT")])
+
+    @property
+    def frequency(self) -> float:
+        return 1.0 / self.duration
+
+
+# --- physics helpers -----------------------------------------------------------------------
+
+
+def pennycuick_frequency(mass, span, area, gravity=9.81, rho=1.225) -> float:
+    """Pennycuick 1996's wingbeat frequency ``f = m^(3/8) g^(1/2) b^(-23/24) S^(-1/3) ρ^(-3/8)`` (Hz).
+
+    ``span`` the full span (m), ``area`` both wings (m²); J Exp Biol 199:1613
+    (the formula of ``shared/reference/birds.md``).
+    """
+    return float(mass ** (3 / 8) * gravity**0.5 * span ** (-23 / 24) * area ** (-1 / 3) * rho ** (-3 / 8))
+
+
+def _rotation(q):
+    x, y, z, w = q
+    return _numpy.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def initial_flight_state(sim: Simulator, path: FlightPath, speed: float, wind=(0.0, 0.0, 0.0)) -> _numpy.ndarray:
+    """``q0 <- p(0)``, ``q̇0 <- v(0)`` (§6): the bird at the path's start, flying along its tangent at ``speed``.
+
+    The trunk takes Appendix B's desired orientation there (level flight:
+    upright, facing the horizontal airspeed); its velocity is ``speed`` along
+    the path's tangent; wings and feathers in the neutral pose.
+    """
+    x = _numpy.array(sim.initial_state(speed, position=tuple(path.point(0.0))), dtype=float)
+    q = desired_orientation(path, 0.0, speed, speed, 1.0, wind=wind)
+    x[3:7] = q
+    v_world = speed * _numpy.asarray(path.tangent(0.0), dtype=float)
+    x[21:24] = _rotation(q).T @ v_world
+    return x
+
+
+def _wind(scenario: Scenario) -> Wind:
+    return Wind(constant=tuple(scenario.wind), gusts=tuple(Gust(g.start, g.duration, tuple(g.vector), g.ramp) for g in scenario.gusts))
+
+
+def _is_planar(scenario: Scenario) -> bool:
+    """A path in one vertical plane through its start heading, with no wind across it."""
+    pts = _numpy.asarray(scenario.path.points, dtype=float)
+    t0 = _numpy.asarray(scenario.path.tangent(0.0), dtype=float)
+    side = _numpy.cross([0.0, 0.0, 1.0], t0)
+    if _numpy.linalg.norm(side) < 1e-9:
+        return False
+    side /= _numpy.linalg.norm(side)
+    off = _numpy.abs((pts - pts[0]) @ side).max()
+    winds = [scenario.wind] + [g.vector for g in scenario.gusts]
+    return bool(off < 1e-9 and all(abs(_numpy.dot(w, side)) < 1e-12 for w in winds))
+
+
+def _nominal_time(path: FlightPath) -> float:
+    s = _numpy.linspace(0.0, path.length, 401)
+    v = _numpy.maximum(_numpy.asarray(path.speed(s), dtype=float), 0.5)
+    return float(_numpy.trapezoid(1.0 / v, s))
+
+
+def _extended(path: FlightPath, length: float) -> FlightPath:
+    """``path`` continued straight along its end tangent for ``length`` m at its end speed."""
+    end, tangent = _numpy.asarray(path.point(path.length), dtype=float), _numpy.asarray(path.tangent(path.length), dtype=float)
+    extra = end + _numpy.outer([0.5 * length, length], tangent)
+    speeds = _numpy.append(path.speeds, [path.speeds[-1]] * 2)
+    return FlightPath(_numpy.vstack([path.points, extra]), speeds, path.name)
+
+
+def _file_hash(path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16] if path and Path(path).is_file() else ""
+
+
+# --- the result --------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class FlightResult:
+    """A synthesized flight: the whole trajectory, every beat, and how the run ended."""
+
+    bird: str
+    scenario: str
+    settings: SynthesisSettings
+    trajectory: Trajectory
+    beats: tuple
+    status: str  #: "reached_end", "time_limit", "max_beats" or "diverged"
+    wall_time: float  #: s, annealing and simulation (a resumed run adds its parts)
+    path: FlightPath
+    reference: dict  #: the bird's mass, span, area, reference frequency and the Pennycuick prediction
+    message: str = ""
+    limits: object = None  #: the bird's JointLimits, for the PD targets in the results file
+
+    @property
+    def reached_end(self) -> bool:
+        return self.status == "reached_end"
+
+    def deviations(self) -> _numpy.ndarray:
+        """Per beat, the trunk's distance from the path at the end of its committed stretch (m)."""
+        return _numpy.array([b.deviation for b in self.beats])
+
+    def speed_errors(self) -> _numpy.ndarray:
+        return _numpy.array([b.speed_error for b in self.beats])
+
+    def frequencies(self) -> _numpy.ndarray:
+        return _numpy.array([b.frequency for b in self.beats])
+
+    def cruise_frequency(self) -> float:
+        """Median wingbeat frequency of the beats flown near the path's top speed, on straight, level stretches (Hz)."""
+        if not self.beats:
+            return float("nan")
+        s = _numpy.array([b.s for b in self.beats])
+        speed = _numpy.asarray(self.path.speed(s), dtype=float)
+        kappa = _numpy.asarray(self.path.curvature(s), dtype=float)
+        slope = _numpy.abs(_numpy.asarray(self.path.tangent(s), dtype=float).reshape(-1, 3)[:, 2])
+        cruise = (speed >= 0.9 * float(_numpy.max(self.path.speeds))) & (kappa < 0.02) & (slope < 0.1)
+        f = self.frequencies()
+        return float(_numpy.median(f[cruise] if cruise.any() else f))
+
+    def summary(self) -> dict:
+        """The JSON summary (format :data:`FORMAT_VERSION`)."""
+        dev, err = self.deviations(), self.speed_errors()
+        traj = self.trajectory
+        lost = self.settings.lost_distance
+        return {
+            "format_version": FORMAT_VERSION,
+            "bird": self.bird,
+            "scenario": self.scenario,
+            "status": self.status,
+            "message": self.message,
+            "reached_end": self.reached_end,
+            "settings": self.settings.fingerprint() | {"workers": self.settings.workers},
+            "beats": len(self.beats),
+            "flight_time_s": float(traj.times[-1] - traj.times[0]),
+            "path_length_m": float(self.path.length),
+            "wall_time_s": float(self.wall_time),
+            "final_deviation_m": float(dev[-1]) if dev.size else None,
+            "max_deviation_m": float(dev.max()) if dev.size else None,
+            "mean_deviation_m": float(dev.mean()) if dev.size else None,
+            "beats_off_path": int((dev > lost).sum()) if dev.size and lost else 0,
+            "final_speed_error_m_per_s": float(err[-1]) if err.size else None,
+            "rms_speed_error_m_per_s": float(_numpy.sqrt((err**2).mean())) if err.size else None,
+            "cruise_wingbeat_frequency_hz": self.cruise_frequency(),
+            "reference": self.reference,
+            "per_beat": [
+                {
+                    "index": b.index,
+                    "start_s": b.start,
+                    "duration_s": b.duration,
+                    "symmetric": b.symmetric,
+                    "E": b.value,
+                    "E_start": b.value_start,
+                    **{k: float(v) for k, v in zip(TERMS, b.terms)},
+                    "deviation_m": b.deviation,
+                    "speed_error_m_per_s": b.speed_error,
+                    "s_m": b.s,
+                    "acceptance_rate": b.acceptance_rate,
+                    "evaluations": b.evaluations,
+                    "wall_time_s": b.wall_time,
+                }
+                for b in self.beats
+            ],
+        }
+
+    def save(self, out, *, every: int = 1, feather_forces_every: int | None = None, simulator: Simulator | None = None) -> tuple[Path, Path]:
+        """Write ``flight.npz`` (arrays) and ``summary.json`` into ``out``; returns both paths.
+
+        ``every`` keeps every n-th trajectory sample (small files for shipping).
+        With ``feather_forces_every`` (and a ``simulator``), the per-feather
+        aerodynamic forces are added at that sample stride (numpy: ~10 ms a sample).
+        """
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        traj = self.trajectory
+        idx = _numpy.arange(0, traj.times.size, max(1, int(every)))
+        if idx[-1] != traj.times.size - 1:
+            idx = _numpy.append(idx, traj.times.size - 1)
+        step_idx = idx[idx < traj.times.size - 1]
+        arrays = {
+            "format_version": _numpy.array(FORMAT_VERSION),
+            "times": traj.times[idx],
+            "states": traj.states[idx],
+            "names": _numpy.array(traj.names),
+            "step_times": traj.times[step_idx],
+            "aero_force": traj.aero_force[step_idx],
+            "joint_torques": traj.joint_torques[step_idx],
+            "feather_backward_sq": traj.feather_backward_sq[step_idx],
+            "wind": traj.wind[step_idx],
+            "targets": _targets(self, traj.times[idx]),
+            "beat_params": _numpy.array([b.params for b in self.beats]).reshape(len(self.beats), -1),
+            "beat_starts": _numpy.array([b.start for b in self.beats]),
+            "beat_terms": _numpy.array([b.terms for b in self.beats]).reshape(len(self.beats), len(TERMS)),
+            "beat_values": _numpy.array([b.value for b in self.beats]),
+            "beat_deviation": self.deviations(),
+            "beat_speed_error": self.speed_errors(),
+            "history_values": _stack([b.history_values for b in self.beats]),
+            "history_terms": _stack([b.history_terms for b in self.beats]),
+            "history_accepted": _stack([b.history_accepted for b in self.beats]),
+            "history_temperature": _stack([b.history_temperature for b in self.beats]),
+            "path_points": self.path.points,
+            "path_speeds": self.path.speeds,
+            "path_samples": self.path.sample(400),
+        }
+        if feather_forces_every and simulator is not None:
+            breakdown = simulator.aero_breakdown(traj, every=int(feather_forces_every))
+            arrays["feather_force_times"] = _numpy.asarray(breakdown.times)
+            arrays["feather_lift"] = _numpy.asarray(breakdown.feather_lift)
+            arrays["feather_drag"] = _numpy.asarray(breakdown.feather_drag)
+            arrays["feather_names"] = _numpy.array(breakdown.feather_names)
+            arrays["feather_states"] = traj.feather_states[_numpy.searchsorted(traj.times, breakdown.times)]
+        npz = out / "flight.npz"
+        tmp = out / "flight.tmp.npz"
+        _numpy.savez_compressed(tmp, **arrays)
+        os.replace(tmp, npz)
+        summary = out / "summary.json"
+        summary.write_text(json.dumps(self.summary(), indent=1, allow_nan=True))
+        return npz, summary
+
+
+def _stack(rows):
+    if not rows:
+        return _numpy.zeros((0, 0))
+    n = max(len(r) for r in rows)
+    tail = rows[0].shape[1:]
+    out = _numpy.full((len(rows), n) + tail, _numpy.nan if rows[0].dtype != bool else False, dtype=rows[0].dtype)
+    for i, r in enumerate(rows):
+        out[i, : len(r)] = r
+    return out
+
+
+def _targets(result: FlightResult, times) -> _numpy.ndarray:
+    """The PD targets q* (15, CONTROLLED_DOFS order) at ``times`` from the beat schedule (§4.3)."""
+    from workbench.simulate import _pd_targets
+
+    limits = result.limits
+    out = _numpy.full((len(times), 15), _numpy.nan)
+    if limits is None or not result.beats:
+        return out
+    beats = result.beats
+    for i, b in enumerate(beats):
+        prev = beats[i - 1] if i else None
+        p = _packed(prev.beat if prev else None, b.beat, prev.start if prev else b.start, b.start)
+        lo = b.restart if i else -math.inf
+        hi = beats[i + 1].restart if i + 1 < len(beats) else math.inf
+        sel = (times >= lo) & (times < hi) if i + 1 < len(beats) else (times >= lo)
+        for k in _numpy.flatnonzero(sel):
+            q, _ = _pd_targets(p, float(times[k]), limits)
+            out[k] = _numpy.asarray(q, dtype=float).reshape(-1)
+    return out
+
+
+def _packed(prev: WingbeatParams | None, beat: WingbeatParams, prev_start: float, start: float):
+    if prev is None:
+        return beat_parameters(beat, start=start)
+    return beat_parameters(prev, beat, start=prev_start, transition=start, half_width=0.25 * float(prev.duration))
+
+
+# --- the loop ----------------------------------------------------------------------------
+
+
+def _bounds(bird: Bird, settings: SynthesisSettings, symmetric: bool, min_duration: float):
+    lo, hi = WingbeatParams.bounds(symmetric)
+    i = WingbeatParams.names(symmetric).index("uT")
+    period = 1.0 / bird.reference.wingbeat_frequency
+    lo[i] = max(lo[i], settings.duration_range[0] * period, min_duration)
+    hi[i] = max(lo[i], min(hi[i], settings.duration_range[1] * period))
+    return lo, hi
+
+
+def _start_vector(prev: WingbeatParams | None, bird: Bird, symmetric: bool, lo, hi):
+    if prev is None:
+        beat = bird.default_wingbeat()
+        beat = beat.replace(duration=1.0 / bird.reference.wingbeat_frequency)
+    else:
+        beat = prev
+    if symmetric:
+        beat = beat.replace(right=beat.left)
+    return _numpy.clip(beat.to_vector(symmetric), lo, hi)
+
+
+class _Loop:
+    """The loop's state between beats: what a checkpoint holds."""
+
+    def __init__(self, x, t_s, T):
+        self.x, self.t_s, self.T = x, t_s, T
+        self.prev: WingbeatParams | None = None
+        self.prev_start = 0.0
+        self.s_hint = 0.0
+        self.forward = None
+        self.times = [_numpy.array([t_s])]
+        self.states = [x[None, :].copy()]
+        self.outputs = [_numpy.zeros((0, N_Y))]
+        self.winds = [_numpy.zeros((0, 3))]
+        self.beats: list[BeatRecord] = []
+        self.wall = 0.0
+        self.status = ""
+        self.message = ""
+
+
+def synthesize(
+    bird,
+    scenario,
+    settings: SynthesisSettings | None = None,
+    *,
+    out=None,
+    resume: bool = False,
+    simulator: Simulator | None = None,
+    progress: Callable | None = None,
+    **overrides,
+) -> FlightResult:
+    """Synthesize a flight of ``bird`` along ``scenario`` (§6): anneal each wingbeat, commit it, go on.
+
+    Parameters
+    ----------
+    bird : str, path or Bird
+    scenario : str, path or Scenario
+        A bundled scenario name (``"eagle-full"``), a scenario file, or a Scenario.
+    settings : SynthesisSettings, optional
+        Or give its fields as keyword arguments (``iterations=200, seed=3``).
+    out : path, optional
+        Directory for ``checkpoint.npz`` (written after every beat). Without
+        it the run keeps no checkpoint.
+    resume : bool
+        Continue from ``out``'s checkpoint (:class:`CheckpointError` if it was
+        written for another bird, scenario or settings).
+    simulator : Simulator, optional
+        A built simulator of the bird (default ``workbench.simulate.build(bird)``).
+    progress : callable, optional
+        ``progress(event, **info)``: ``("beat_start", index, time, s, length)``,
+        ``("iteration", index, k, iterations, value, best)``,
+        ``("beat_end", record)``.
+    """
+    if settings is None:
+        settings = SynthesisSettings(**overrides)
+    elif overrides:
+        settings = dataclasses.replace(settings, **overrides)
+    bird = bird if isinstance(bird, Bird) else load_bird(bird)
+    scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    sim = build(bird) if simulator is None else simulator
+    wind = _wind(scenario)
+    mass = float(bird.mass)
+    f_ref = float(bird.reference.wingbeat_frequency)
+    symmetric = _is_planar(scenario) if settings.symmetric is None else bool(settings.symmetric)
+    end_speed = float(scenario.path.speed(scenario.path.length))
+    end_margin = settings.end_margin if settings.end_margin is not None else max(0.5 * end_speed / f_ref, 1e-3 * scenario.path.length)
+    lost = settings.lost_distance if settings.lost_distance is not None else 3.0 * float(bird.reference.span)
+    settings = dataclasses.replace(settings, end_margin=float(end_margin), lost_distance=float(lost))
+    time_limit = settings.time_limit_factor * _nominal_time(scenario.path) + 2.0 / f_ref
+    window = 4.0 * float(_numpy.max(scenario.path.speeds)) * settings.duration_range[1] / f_ref + 1.0
+    # The path the beats are judged on runs on straight past the end, so the last beat is
+    # not pulled back toward the end point; the run stops half a beat before it.
+    path = _extended(scenario.path, window)
+    path_end = float(path.closest(scenario.path.point(scenario.path.length)))
+    reference = {
+        "mass_kg": mass,
+        "span_m": float(bird.reference.span),
+        "wing_area_m2": float(bird.reference.wing_area),
+        "wingbeat_frequency_hz": f_ref,
+        "pennycuick_1996_hz": pennycuick_frequency(mass, float(bird.reference.span), float(bird.reference.wing_area)),
+        "paper_optimization_time_min": float(bird.reference.optimization_time_min),
+        "paper_flight_time_s": float(bird.reference.flight_time),
+        "time_step_s": float(sim.dt),
+    }
+    fingerprint = json.dumps(
+        {
+            "format_version": FORMAT_VERSION,
+            "bird": bird.name,
+            "bird_file": _file_hash(bird.path),
+            "scenario": scenario.name,
+            "scenario_file": _file_hash(scenario.source),
+            "settings": settings.fingerprint(),
+            "simulator": sim.cache_key,
+        },
+        sort_keys=True,
+    )
+    out = Path(out) if out is not None else None
+    loop = _resume(out, fingerprint) if resume else None
+    if resume and loop is None:
+        raise CheckpointError(f"{out}: no {_CHECKPOINT} to resume (run without --resume to start)")
+    if loop is None:
+        x0 = initial_flight_state(sim, path, float(scenario.start_speed), wind.at(0.0))
+        loop = _Loop(x0, 0.0, 0.0)
+
+    def report(event, **info):
+        if progress is not None:
+            progress(event, **info)
+
+    while not loop.status:
+        position = loop.x[:3]
+        s_c = float(path.closest(position, s_hint=loop.s_hint, window=window))
+        k = len(loop.beats)
+        if s_c >= path_end - end_margin:
+            loop.status = "reached_end"
+            break
+        if loop.t_s >= time_limit:
+            loop.status, loop.message = "time_limit", f"not at the path's end after {loop.t_s:.2f} s (limit {time_limit:.2f} s): the bird cannot keep up"
+            break
+        if settings.max_beats is not None and k >= settings.max_beats:
+            loop.status = "max_beats"
+            break
+        report("beat_start", index=k, time=loop.t_s, s=s_c, length=path_end)
+        started = time.perf_counter()
+        record, committed = _one_beat(sim, bird, path, wind, loop, s_c, k, settings, symmetric, mass, window, report)
+        loop.wall += time.perf_counter() - started
+        if record is None:
+            loop.status, loop.message = "diverged", committed
+            break
+        traj = committed
+        loop.times.append(traj.times[1:])
+        loop.states.append(traj.states[1:])
+        loop.outputs.append(_numpy.column_stack([traj.aero_force, traj.joint_torques, traj.feather_backward_sq]))
+        loop.winds.append(traj.wind)
+        loop.beats.append(dataclasses.replace(record, wall_time=time.perf_counter() - started))
+        loop.prev_start, loop.prev = loop.T, record.beat
+        loop.T = loop.T + record.duration
+        loop.x, loop.t_s = traj.states[-1].copy(), float(traj.times[-1])
+        loop.s_hint = record.s
+        loop.forward = _numpy.asarray(path.tangent(record.s), dtype=float)
+        report("beat_end", record=loop.beats[-1])
+        if out is not None:
+            _write_checkpoint(out, fingerprint, loop)
+
+    traj = Trajectory(
+        _numpy.concatenate(loop.times),
+        _numpy.concatenate(loop.states),
+        sim.names,
+        _numpy.concatenate(loop.outputs)[:, 0:3],
+        _numpy.concatenate(loop.winds),
+        _numpy.concatenate(loop.outputs)[:, 3 : N_Y - 1],
+        _numpy.concatenate(loop.outputs)[:, N_Y - 1],
+    )
+    result = FlightResult(bird.name, scenario.name, settings, traj, tuple(loop.beats), loop.status, loop.wall, scenario.path, reference, loop.message, bird.limits)
+    if out is not None:
+        _write_checkpoint(out, fingerprint, loop)
+    return result
+
+
+def _one_beat(sim, bird, path, wind, loop: _Loop, s_c, k, settings, symmetric, mass, window, report):
+    """Anneal beat ``k`` from the loop's state; returns ``(record, committed trajectory)`` or ``(None, message)``."""
+    merge = merging_path(path, loop.x[:3], s_c)
+    prev, prev_start, T, t_s, x = loop.prev, loop.prev_start, loop.T, loop.t_s, loop.x
+    tb = 0.25 * float(prev.duration) if prev is not None else 0.0
+    lo, hi = _bounds(bird, settings, symmetric, 2.0 * tb)
+    beats_of = (lambda b: [prev, b]) if prev is not None else (lambda b: [b])
+    starts = [prev_start, T] if prev is not None else [T]
+
+    def objective(vector):
+        beat = WingbeatParams.from_vector(vector)
+        try:
+            traj = sim.rollout(_packed(prev, beat, prev_start, T), x, t_s, T + float(beat.duration) - t_s, wind)
+        except SimulationDiverged:
+            return math.inf, _numpy.full(len(TERMS), math.inf)
+        ev = evaluate(traj, merge, bird.weights, mass, beats_of(beat), starts, s_hint=0.0, window=window, previous_forward=loop.forward)
+        return ev.total, ev.terms.as_array()
+
+    x_start = _start_vector(prev, bird, symmetric, lo, hi)
+    every = max(1, settings.iterations // 100)
+
+    def on_iteration(j, candidate, value, accepted, temperature, best):
+        if j % every == 0 or j == settings.iterations - 1:
+            report("iteration", index=k, k=j + 1, iterations=settings.iterations, value=value, best=best)
+
+    result = anneal(
+        objective,
+        x_start,
+        lo,
+        hi,
+        iterations=settings.iterations,
+        seed=_numpy.random.SeedSequence([int(settings.seed), k]),
+        temperature_scale=settings.temperature_scale,
+        step=settings.step,
+        workers=settings.workers,
+        callback=on_iteration,
+    )
+    if not math.isfinite(result.value):
+        return None, f"beat {k} at t = {t_s:.3f} s: every candidate diverged"
+    best = WingbeatParams.from_vector(result.x)
+    tb_next = 0.25 * float(best.duration)
+    committed = sim.rollout(_packed(prev, best, prev_start, T), x, t_s, T + float(best.duration) - tb_next - t_s, wind)
+    end = committed.states[-1]
+    s_end = float(path.closest(end[:3], s_hint=s_c, window=window))
+    speed = float(_numpy.linalg.norm(committed.velocity[-1]))
+    h = result.history
+    record = BeatRecord(
+        index=k,
+        start=float(T),
+        restart=float(t_s),
+        params=best.to_vector(),
+        symmetric=symmetric,
+        value=result.value,
+        terms=result.terms,
+        value_start=result.value_start,
+        deviation=float(_numpy.linalg.norm(end[:3] - _numpy.asarray(path.point(s_end), dtype=float))),
+        speed_error=speed - float(path.speed(s_end)),
+        s=s_end,
+        acceptance_rate=h.acceptance_rate,
+        evaluations=result.evaluations,
+        wall_time=0.0,
+        history_values=h.values,
+        history_terms=h.terms,
+        history_accepted=h.accepted,
+        history_temperature=h.temperatures,
+        history_index=h.indices,
+        history_candidates=h.candidates,
+    )
+    return record, committed
+
+
+# --- checkpoints -------------------------------------------------------------------------
+
+_RECORD_ARRAYS = ("params", "terms", "history_values", "history_terms", "history_accepted", "history_temperature", "history_index", "history_candidates")
+_RECORD_SCALARS = ("index", "start", "restart", "symmetric", "value", "value_start", "deviation", "speed_error", "s", "acceptance_rate", "evaluations", "wall_time")
+
+
+def _write_checkpoint(out: Path, fingerprint: str, loop: _Loop) -> None:
+    """The loop's whole state, written to a temporary file and renamed: a kill leaves the old or the new one."""
+    out.mkdir(parents=True, exist_ok=True)
+    arrays = {
+        "fingerprint": _numpy.array(fingerprint),
+        "x": loop.x,
+        "scalars": _numpy.array([loop.t_s, loop.T, loop.prev_start, loop.s_hint, loop.wall]),
+        "prev": loop.prev.to_vector() if loop.prev is not None else _numpy.zeros(0),
+        "forward": loop.forward if loop.forward is not None else _numpy.zeros(0),
+        "times": _numpy.concatenate(loop.times),
+        "states": _numpy.concatenate(loop.states),
+        "outputs": _numpy.concatenate(loop.outputs),
+        "winds": _numpy.concatenate(loop.winds),
+        "status": _numpy.array(json.dumps([loop.status, loop.message])),
+        "n_beats": _numpy.array(len(loop.beats)),
+    }
+    for i, b in enumerate(loop.beats):
+        for name in _RECORD_ARRAYS:
+            arrays[f"beat{i}_{name}"] = getattr(b, name)
+        arrays[f"beat{i}_scalars"] = _numpy.array([json.dumps([getattr(b, n) for n in _RECORD_SCALARS], default=float)])
+    tmp = out / (_CHECKPOINT + ".tmp.npz")
+    with open(tmp, "wb") as fh:
+        _numpy.savez(fh, **arrays)
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, out / _CHECKPOINT)
+
+
+def _resume(out: Path | None, fingerprint: str) -> _Loop | None:
+    if out is None:
+        raise ParameterError("out", None, "the directory of the checkpoint to resume")
+    path = out / _CHECKPOINT
+    if not path.is_file():
+        return None
+    try:
+        data = _numpy.load(path, allow_pickle=False)
+        saved = str(data["fingerprint"])
+    except Exception as e:  # noqa: BLE001 - any unreadable file is the same error to the user
+        raise CheckpointError(f"{path}: unreadable checkpoint ({e})") from None
+    if saved != fingerprint:
+        old, new = json.loads(saved), json.loads(fingerprint)
+        diff = sorted(k for k in new if old.get(k) != new.get(k))
+        raise CheckpointError(f"{path}: written for a different run (differs in {', '.join(diff)}); use another --out or start afresh")
+    t_s, T, prev_start, s_hint, wall = (float(v) for v in data["scalars"])
+    loop = _Loop(data["x"].copy(), t_s, T)
+    loop.prev_start, loop.s_hint, loop.wall = prev_start, s_hint, wall
+    loop.prev = WingbeatParams.from_vector(data["prev"]) if data["prev"].size else None
+    loop.forward = data["forward"].copy() if data["forward"].size else None
+    loop.times, loop.states = [data["times"].copy()], [data["states"].copy()]
+    loop.outputs, loop.winds = [data["outputs"].copy()], [data["winds"].copy()]
+    loop.status, loop.message = json.loads(str(data["status"]))
+    for i in range(int(data["n_beats"])):
+        scalars = dict(zip(_RECORD_SCALARS, json.loads(str(data[f"beat{i}_scalars"][0]))))
+        scalars["index"], scalars["evaluations"], scalars["symmetric"] = int(scalars["index"]), int(scalars["evaluations"]), bool(scalars["symmetric"])
+        loop.beats.append(BeatRecord(**scalars, **{n: data[f"beat{i}_{n}"].copy() for n in _RECORD_ARRAYS}))
+    return loop
+
+
+def load_result(directory):
+    """The arrays and summary a run wrote (:meth:`FlightResult.save`): ``(dict of arrays, summary dict)``.
+
+    Raises :class:`ParameterError` naming the file when it is missing or of another format version.
+    """
+    directory = Path(directory)
+    npz, js = directory / "flight.npz", directory / "summary.json"
+    for f in (npz, js):
+        if not f.is_file():
+            raise ParameterError("directory", str(directory), f"a results directory with {f.name} (workbench fly --out)")
+    summary = json.loads(js.read_text())
+    if summary.get("format_version") != FORMAT_VERSION:
+        raise ParameterError(f"{js}: format_version", summary.get("format_version"), f"{FORMAT_VERSION}")
+    with _numpy.load(npz, allow_pickle=False) as data:
+        arrays = {k: data[k] for k in data.files}
+    return arrays, summary
