@@ -75,6 +75,7 @@ __all__ = [
     "CheckpointError",
     "synthesize",
     "load_result",
+    "flight_trajectory",
     "initial_flight_state",
     "pennycuick_frequency",
 ]
@@ -324,12 +325,17 @@ class FlightResult:
             ],
         }
 
-    def save(self, out, *, every: int = 1, feather_forces_every: int | None = None, simulator: Simulator | None = None) -> tuple[Path, Path]:
+    def save(
+        self, out, *, every: int = 1, feather_forces_every: int | None = None, simulator: Simulator | None = None, history_terms: bool = True, single: bool = False
+    ) -> tuple[Path, Path]:
         """Write ``flight.npz`` (arrays) and ``summary.json`` into ``out``; returns both paths.
 
         ``every`` keeps every n-th trajectory sample (small files for shipping).
         With ``feather_forces_every`` (and a ``simulator``), the per-feather
-        aerodynamic forces are added at that sample stride (numpy: ~10 ms a sample).
+        aerodynamic forces are added at that sample stride (numpy: ~10 ms a
+        sample). ``history_terms=False`` leaves out the terms of every
+        annealing candidate (the largest array of a long run); ``single``
+        stores the sampled states, forces and torques as float32 (files to ship).
         """
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -356,7 +362,7 @@ class FlightResult:
             "beat_deviation": self.deviations(),
             "beat_speed_error": self.speed_errors(),
             "history_values": _stack([b.history_values for b in self.beats]),
-            "history_terms": _stack([b.history_terms for b in self.beats]),
+            "history_terms": _stack([b.history_terms for b in self.beats]) if history_terms else _numpy.zeros((0, 0, len(TERMS))),
             "history_accepted": _stack([b.history_accepted for b in self.beats]),
             "history_temperature": _stack([b.history_temperature for b in self.beats]),
             "path_points": self.path.points,
@@ -370,6 +376,10 @@ class FlightResult:
             arrays["feather_drag"] = _numpy.asarray(breakdown.feather_drag)
             arrays["feather_names"] = _numpy.array(breakdown.feather_names)
             arrays["feather_states"] = traj.feather_states[_numpy.searchsorted(traj.times, breakdown.times)]
+        if single:
+            for key in ("states", "aero_force", "joint_torques", "feather_backward_sq", "targets", "feather_lift", "feather_drag", "feather_states"):
+                if key in arrays:
+                    arrays[key] = arrays[key].astype(_numpy.float32)
         npz = out / "flight.npz"
         tmp = out / "flight.tmp.npz"
         _numpy.savez_compressed(tmp, **arrays)
@@ -730,6 +740,20 @@ def _resume(out: Path | None, fingerprint: str) -> _Loop | None:
         scalars["index"], scalars["evaluations"], scalars["symmetric"] = int(scalars["index"]), int(scalars["evaluations"]), bool(scalars["symmetric"])
         loop.beats.append(BeatRecord(**scalars, **{n: data[f"beat{i}_{n}"].copy() for n in _RECORD_ARRAYS}))
     return loop
+
+
+def flight_trajectory(arrays) -> Trajectory:
+    """The (possibly decimated) flight of a results file as a Trajectory, for plots and animations.
+
+    ``arrays`` from :func:`load_result`. The per-step quantities (force,
+    torques, feather speeds, wind) are the samples at the kept steps.
+    """
+    times, states = arrays["times"], _numpy.asarray(arrays["states"], dtype=float)
+    n = len(times) - 1
+    cut = lambda a: _numpy.asarray(a, dtype=float)[:n]  # noqa: E731 - the kept steps start at the kept samples
+    return Trajectory(
+        times, states, tuple(str(x) for x in arrays["names"]), cut(arrays["aero_force"]), cut(arrays["wind"]), cut(arrays["joint_torques"]), cut(arrays["feather_backward_sq"])
+    )
 
 
 def load_result(directory):

@@ -1,0 +1,190 @@
+"""The §6 loop: timing of restarts, results files, determinism, checkpoints and resuming after kill -9."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from workbench import synthesis
+from workbench.birds import load_bird
+from workbench.path import load_scenario
+from workbench.simulate import build
+
+ITER = 8  # a few annealing iterations per beat: the loop's logic, not the optimum
+
+
+@pytest.fixture(scope="module")
+def eagle_sim():
+    return build(load_bird("eagle"))
+
+
+@pytest.fixture(scope="module")
+def short_run(eagle_sim):
+    return synthesis.synthesize("eagle", "eagle-cruise", iterations=ITER, seed=4, max_beats=3, simulator=eagle_sim)
+
+
+def test_beats_restart_inside_the_blend_window(short_run):
+    """Beat k starts at T_k = T_{k-1} + u_T; its simulation restarts at T_k - tb, tb a quarter of the previous beat (§4.3)."""
+    beats = short_run.beats
+    assert len(beats) == 3 and short_run.status == "max_beats"
+    assert beats[0].start == 0.0 and beats[0].restart == 0.0
+    for prev, b in zip(beats, beats[1:]):
+        assert b.start == pytest.approx(prev.start + prev.duration)
+        assert b.restart == pytest.approx(b.start - 0.25 * prev.duration, abs=short_run.reference["time_step_s"])
+    t = short_run.trajectory.times
+    dt = short_run.reference["time_step_s"]
+    np.testing.assert_allclose(np.diff(t), dt, rtol=1e-6)  # one continuous rollout, no gaps or repeats
+    period = 1.0 / load_bird("eagle").reference.wingbeat_frequency
+    for b in beats:
+        assert 0.7 * period - 1e-12 <= b.duration <= 1.4 * period + 1e-12
+
+
+def test_the_committed_flight_is_the_simulation_of_the_chosen_beats(short_run, eagle_sim):
+    """Re-simulating each committed stretch from its restart state with the chosen beats gives the same states."""
+    traj, beats = short_run.trajectory, short_run.beats
+    for i, b in enumerate(beats[1:], start=1):
+        prev = beats[i - 1]
+        k0 = int(np.argmin(np.abs(traj.times - b.restart)))
+        p = synthesis._packed(prev.beat, b.beat, prev.start, b.start)
+        again = eagle_sim.rollout(p, traj.states[k0], traj.times[k0], 0.05)
+        n = len(again.times)
+        np.testing.assert_array_equal(again.states, traj.states[k0 : k0 + n])
+
+
+def test_each_beat_improves_on_its_start(short_run):
+    for b in short_run.beats:
+        assert b.value <= b.value_start
+        assert b.history_values.shape == (ITER,) and b.history_terms.shape == (ITER, 6)
+        assert np.isfinite(b.value)
+
+
+def test_results_files_round_trip(short_run, tmp_path):
+    npz, js = short_run.save(tmp_path, every=5)
+    arrays, summary = synthesis.load_result(tmp_path)
+    assert summary["format_version"] == synthesis.FORMAT_VERSION == int(arrays["format_version"])
+    assert summary["bird"] == "eagle" and summary["scenario"] == "eagle-cruise" and summary["beats"] == 3
+    assert len(summary["per_beat"]) == 3
+    for key in ("final_deviation_m", "rms_speed_error_m_per_s", "cruise_wingbeat_frequency_hz", "wall_time_s"):
+        assert np.isfinite(summary[key])
+    assert summary["reference"]["pennycuick_1996_hz"] == pytest.approx(2.86, abs=0.01)
+    n = len(arrays["times"])
+    assert arrays["states"].shape[0] == n and arrays["targets"].shape == (n, 15)
+    assert np.all(np.isfinite(arrays["targets"]))
+    assert arrays["joint_torques"].shape[1] == 14 and arrays["beat_params"].shape == (3, 27)
+    assert arrays["history_values"].shape == (3, ITER) and arrays["history_terms"].shape == (3, ITER, 6)
+    np.testing.assert_array_equal(arrays["beat_terms"][1], short_run.beats[1].terms)
+    json.loads(js.read_text())  # valid JSON
+    (tmp_path / "summary.json").write_text(json.dumps({**summary, "format_version": 99}))
+    with pytest.raises(synthesis.ParameterError, match="format_version"):
+        synthesis.load_result(tmp_path)
+
+
+def test_feather_forces_in_results(short_run, eagle_sim, tmp_path):
+    short_run.save(tmp_path, every=10, feather_forces_every=100, simulator=eagle_sim)
+    arrays, _ = synthesis.load_result(tmp_path)
+    F = len(eagle_sim.feathers.feather_names)
+    assert arrays["feather_lift"].shape[1:] == (F, 3) and arrays["feather_drag"].shape == arrays["feather_lift"].shape
+    assert len(arrays["feather_force_times"]) == arrays["feather_lift"].shape[0]
+
+
+def test_same_seed_same_flight_other_seed_another(short_run, eagle_sim):
+    again = synthesis.synthesize("eagle", "eagle-cruise", iterations=ITER, seed=4, max_beats=3, simulator=eagle_sim, workers=1)
+    assert again.trajectory.states.tobytes() == short_run.trajectory.states.tobytes()  # workers do not change it either
+    other = synthesis.synthesize("eagle", "eagle-cruise", iterations=ITER, seed=5, max_beats=1, simulator=eagle_sim)
+    assert not np.array_equal(other.beats[0].params, short_run.beats[0].params)
+
+
+CHILD = textwrap.dedent(
+    """
+    import sys, time
+    from workbench import synthesis
+    def slow(event, **info):  # slows the run down so the parent can kill it mid-beat; changes nothing else
+        if event == "iteration":
+            time.sleep(0.02)
+    synthesis.synthesize("eagle", "eagle-cruise", iterations={iterations}, seed=11, max_beats={beats}, out=sys.argv[1], progress=slow)
+    """
+)
+
+
+def _beats_in_checkpoint(path: Path) -> int:
+    try:
+        with np.load(path) as d:
+            return int(d["n_beats"])
+    except Exception:  # noqa: BLE001 - not there yet
+        return -1
+
+
+def test_resume_after_kill_minus_9_gives_the_uninterrupted_result(tmp_path, eagle_sim):
+    beats = 4
+    child = subprocess.Popen([sys.executable, "-c", CHILD.format(iterations=ITER, beats=beats), str(tmp_path)], start_new_session=True)
+    checkpoint = tmp_path / "checkpoint.npz"
+    deadline = time.monotonic() + 240
+    try:
+        while _beats_in_checkpoint(checkpoint) < 2:
+            assert child.poll() is None, "the run ended before it could be killed"
+            assert time.monotonic() < deadline, "no checkpoint with two beats in time"
+            time.sleep(0.05)
+        os.killpg(child.pid, signal.SIGKILL)
+    finally:
+        child.wait(timeout=30)
+    assert child.returncode == -signal.SIGKILL
+    done = _beats_in_checkpoint(checkpoint)
+    assert 2 <= done < beats
+    resumed = synthesis.synthesize("eagle", "eagle-cruise", iterations=ITER, seed=11, max_beats=beats, out=tmp_path, resume=True, simulator=eagle_sim)
+    straight = synthesis.synthesize("eagle", "eagle-cruise", iterations=ITER, seed=11, max_beats=beats, simulator=eagle_sim)
+    assert len(resumed.beats) == len(straight.beats) == beats
+    assert resumed.trajectory.states.tobytes() == straight.trajectory.states.tobytes()
+    assert resumed.trajectory.times.tobytes() == straight.trajectory.times.tobytes()
+    for a, b in zip(resumed.beats, straight.beats):
+        assert a.params.tobytes() == b.params.tobytes()
+        assert a.history_values.tobytes() == b.history_values.tobytes()
+
+
+def test_resume_refuses_another_run(tmp_path, eagle_sim):
+    synthesis.synthesize("eagle", "eagle-cruise", iterations=3, seed=1, max_beats=1, out=tmp_path, simulator=eagle_sim)
+    with pytest.raises(synthesis.CheckpointError, match="seed|settings"):
+        synthesis.synthesize("eagle", "eagle-cruise", iterations=3, seed=2, max_beats=1, out=tmp_path, resume=True, simulator=eagle_sim)
+    with pytest.raises(synthesis.CheckpointError, match="no checkpoint"):
+        synthesis.synthesize("eagle", "eagle-cruise", iterations=3, out=tmp_path / "empty", resume=True, simulator=eagle_sim)
+    (tmp_path / "checkpoint.npz").write_bytes(b"not a checkpoint")
+    with pytest.raises(synthesis.CheckpointError, match="unreadable"):
+        synthesis.synthesize("eagle", "eagle-cruise", iterations=3, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=eagle_sim)
+
+
+def test_a_climb_too_steep_is_reported_not_a_crash(tmp_path, eagle_sim):
+    """§7: a bird asked to climb steeply at speed loses speed and altitude; the run says so and ends normally."""
+    text = (Path(load_scenario("eagle-cruise").source)).read_text()
+    steep = tmp_path / "eagle-steep.toml"
+    steep.write_text(
+        textwrap.dedent(
+            """
+            format_version = 1
+            name = "eagle-steep"
+            description = "a 60 degree climb at 12 m/s: beyond an eagle"
+            bird = "eagle"
+            [start]
+            speed_m_per_s = { value = 12.0, source = "test" }
+            [path]
+            points_m = [[0, 0, 10], [4, 0, 13], [8, 0, 20], [11, 0, 26]]
+            speeds_m_per_s = [12, 12, 12, 12]
+            source = "test"
+            """
+        )
+    )
+    assert "format_version" in text  # the test file follows the bundled format
+    result = synthesis.synthesize("eagle", steep, iterations=4, seed=0, simulator=eagle_sim)
+    summary = result.summary()
+    assert result.status in ("reached_end", "time_limit")
+    z_path = np.asarray(result.path.point(np.array([b.s for b in result.beats])))[:, 2]
+    z_bird = np.array([result.trajectory.position[np.searchsorted(result.trajectory.times, b.restart)][2] for b in result.beats])
+    assert summary["max_deviation_m"] > 1.0
+    assert np.any(z_bird < z_path - 1.0)  # it stays below the climb
