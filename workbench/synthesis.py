@@ -104,8 +104,12 @@ class SynthesisSettings:
     end_margin: float | None = None  #: m; default a quarter of a reference beat's travel at the end speed
     lost_distance: float | None = None  #: m; default 3 wing spans
     max_beats: int | None = None
+    start_beat: tuple | None = None  #: the first beat's annealing start (27 or 17 values); default the bird's default beat
 
     def __post_init__(self):
+        if self.start_beat is not None:
+            vec = self.start_beat.to_vector() if isinstance(self.start_beat, WingbeatParams) else self.start_beat
+            object.__setattr__(self, "start_beat", tuple(float(v) for v in WingbeatParams.from_vector(vec).to_vector()))
         if int(self.iterations) != self.iterations or self.iterations < 0:
             raise ParameterError("iterations", self.iterations, "a whole number ≥ 0")
         if int(self.workers) != self.workers or self.workers < 1:
@@ -121,6 +125,7 @@ class SynthesisSettings:
         d = dataclasses.asdict(self)
         d.pop("workers")
         d["duration_range"] = list(d["duration_range"])
+        d["start_beat"] = list(d["start_beat"]) if d["start_beat"] is not None else None
         return d
 
 
@@ -198,6 +203,26 @@ def initial_flight_state(sim: Simulator, path: FlightPath, speed: float, wind=(0
     v_world = speed * _numpy.asarray(path.tangent(0.0), dtype=float)
     x[21:24] = _rotation(q).T @ v_world
     return x
+
+
+def _on_pattern(x, beat: WingbeatParams, limits) -> _numpy.ndarray:
+    """``x`` with the wing and tail joints on ``beat``'s PD targets at its start (angles and rates).
+
+    The first beat's candidates start in their own pose: from the neutral
+    pose (straight wings, outside the beat's ranges) the PD law would first
+    snap the joints over, a transient no beat chose.
+    """
+    from workbench.skeleton import TREE_DOFS
+    from workbench.wingbeat import CONTROLLED_DOFS, targets
+
+    tg = targets(beat, 0.0, limits)
+    q, qd = _numpy.asarray(tg.q, dtype=float).reshape(-1), _numpy.asarray(tg.qdot, dtype=float).reshape(-1)
+    y = _numpy.array(x, dtype=float, copy=True)
+    for j, dof in enumerate(TREE_DOFS):
+        i = CONTROLLED_DOFS.index(dof)
+        y[7 + j], y[27 + j] = q[i], qd[i]
+    y[41] = q[CONTROLLED_DOFS.index("tail_spread")]
+    return y
 
 
 def _wind(scenario: Scenario) -> Wind:
@@ -439,10 +464,9 @@ def _bounds(bird: Bird, settings: SynthesisSettings, symmetric: bool, min_durati
     return lo, hi
 
 
-def _start_vector(prev: WingbeatParams | None, bird: Bird, symmetric: bool, lo, hi):
+def _start_vector(prev: WingbeatParams | None, bird: Bird, symmetric: bool, lo, hi, start_beat=None):
     if prev is None:
-        beat = bird.default_wingbeat()
-        beat = beat.replace(duration=1.0 / bird.reference.wingbeat_frequency)
+        beat = bird.default_wingbeat() if start_beat is None else WingbeatParams.from_vector(start_beat)
     else:
         beat = prev
     if symmetric:
@@ -578,6 +602,8 @@ def synthesize(
             loop.status, loop.message = "diverged", committed
             break
         traj = committed
+        if k == 0:  # the first beat started on its own pattern (_on_pattern)
+            loop.states[0] = traj.states[:1].copy()
         loop.times.append(traj.times[1:])
         loop.states.append(traj.states[1:])
         loop.outputs.append(_numpy.column_stack([traj.aero_force, traj.joint_torques, traj.feather_backward_sq]))
@@ -616,16 +642,18 @@ def _one_beat(sim, bird, path, wind, loop: _Loop, s_c, k, settings, symmetric, m
     beats_of = (lambda b: [prev, b]) if prev is not None else (lambda b: [b])
     starts = [prev_start, T] if prev is not None else [T]
 
+    start_state = (lambda beat: x) if prev is not None else (lambda beat: _on_pattern(x, beat, bird.limits))
+
     def objective(vector):
         beat = WingbeatParams.from_vector(vector)
         try:
-            traj = sim.rollout(_packed(prev, beat, prev_start, T), x, t_s, T + float(beat.duration) - t_s, wind)
+            traj = sim.rollout(_packed(prev, beat, prev_start, T), start_state(beat), t_s, T + float(beat.duration) - t_s, wind)
         except SimulationDiverged:
             return math.inf, _numpy.full(len(TERMS), math.inf)
         ev = evaluate(traj, merge, bird.weights, mass, beats_of(beat), starts, s_hint=0.0, window=window, previous_forward=loop.forward)
         return ev.total, ev.terms.as_array()
 
-    x_start = _start_vector(prev, bird, symmetric, lo, hi)
+    x_start = _start_vector(prev, bird, symmetric, lo, hi, settings.start_beat)
     every = max(1, settings.iterations // 100)
 
     def on_iteration(j, candidate, value, accepted, temperature, best):
@@ -648,7 +676,7 @@ def _one_beat(sim, bird, path, wind, loop: _Loop, s_c, k, settings, symmetric, m
         return None, f"beat {k} at t = {t_s:.3f} s: every candidate diverged"
     best = WingbeatParams.from_vector(result.x)
     tb_next = 0.25 * float(best.duration)
-    committed = sim.rollout(_packed(prev, best, prev_start, T), x, t_s, T + float(best.duration) - tb_next - t_s, wind)
+    committed = sim.rollout(_packed(prev, best, prev_start, T), start_state(best), t_s, T + float(best.duration) - tb_next - t_s, wind)
     end = committed.states[-1]
     s_end = float(path.closest(end[:3], s_hint=s_c, window=window))
     speed = float(_numpy.linalg.norm(committed.velocity[-1]))

@@ -10,6 +10,7 @@ purpose: one raises, one loops forever, one is not valid notebook JSON.
 After changing a master notebook, rebuild and rewrite them::
 
     python lessons/assignments/submissions/make_submissions.py
+    python lessons/assignments/submissions/make_submissions.py 05-objective-terms   # that one only
 
 (then check the scores in ``expected.toml`` with ``python -m pytest tests/test_assignments.py``).
 """
@@ -357,6 +358,155 @@ SUBMISSIONS["04-pd-control-and-feather-bending"] = (A4, {
 })
 INVALID_JSON["04-pd-control-and-feather-bending"] = "cut in half (an upload that stopped)"
 
+# --- 05: the objective terms E_p, E_v and E_w ----------------------------------------------------
+
+RAMP = _code("""
+def ramp(x):
+    return np.maximum(x, 0.0)
+""")
+E_P = _code("""
+def position_term(positions, path_point):
+    d = np.asarray(positions[-1], dtype=float) - path_point
+    return float(d @ d)
+""")
+E_V = _code("""
+def velocity_term(velocities, path_velocity):
+    d = np.asarray(velocities[-1], dtype=float) - path_velocity
+    return float(d @ d)
+""")
+E_W = _code("""
+def angular_velocity_term(times, angular_velocity, start_angle, gamma=0.5):
+    speed = np.linalg.norm(angular_velocity, axis=1)
+    integral = np.sum((speed[1:] + speed[:-1]) / 2 * np.diff(times))   # trapezoidal rule
+    peak = speed.max() * (times[-1] - times[0])
+    return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2
+""")
+A5 = dict(ramp=RAMP, position_term=E_P, velocity_term=E_V, angular_velocity_term=E_W)
+
+SUBMISSIONS["05-objective-terms"] = (A5, {
+    "ramp-abs": {"ramp": _code("""
+        def ramp(x):
+            return np.abs(x)   # the size of x
+        """)},
+    "ep-start-sample": {"position_term": _code("""
+        def position_term(positions, path_point):
+            d = np.asarray(positions[0], dtype=float) - path_point   # the first row
+            return float(d @ d)
+        """)},
+    "ev-norm-not-squared": {"velocity_term": _code("""
+        def velocity_term(velocities, path_velocity):
+            return float(np.linalg.norm(np.asarray(velocities[-1], dtype=float) - path_velocity))
+        """)},
+    "ew-plain-sum": {"angular_velocity_term": E_W.replace(
+        "    integral = np.sum((speed[1:] + speed[:-1]) / 2 * np.diff(times))   # trapezoidal rule\n",
+        "    integral = np.sum(speed)   # the integral of |omega|\n",
+    )},
+    "ew-turn-outside-ramp": {"angular_velocity_term": E_W.replace(
+        "    return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2",
+        "    return (float(ramp(gamma * integral + (1 - gamma) * peak)) - start_angle) ** 2",
+    )},
+    "ew-gamma-swapped": {"angular_velocity_term": E_W.replace(
+        "    return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2",
+        "    return float(ramp((1 - gamma) * integral + gamma * peak - start_angle)) ** 2",
+    )},
+    "raises": {
+        "position_term": "print(\"E_p of the beat:\", position_term(position, path_point))   # called before it is defined\n\n" + E_P,
+        "angular_velocity_term": _code("""
+        def angular_velocity_term(times, angular_velocity, start_angle, gamma=0.5):
+            speed = np.linalg.norm(angular_velocity, axis=1)
+            integral = 0.0
+            for k in range(len(times)):   # one step too many: the last sample has no step after it
+                integral += (speed[k] + speed[k + 1]) / 2 * (times[k + 1] - times[k])
+            peak = speed.max() * (times[-1] - times[0])
+            return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2
+        """),
+    },
+    "loops-forever": {"angular_velocity_term": _code("""
+        def angular_velocity_term(times, angular_velocity, start_angle, gamma=0.5):
+            speed = np.linalg.norm(angular_velocity, axis=1)
+            integral, k = 0.0, 0
+            while k < len(times) - 1:
+                if speed[k] > 0 or speed[k + 1] > 0:   # a step without rotation adds nothing: skip it
+                    integral += (speed[k] + speed[k + 1]) / 2 * (times[k + 1] - times[k])
+                    k += 1
+                # forgot: k += 1 for the skipped steps too
+            peak = speed.max() * (times[-1] - times[0])
+            return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2
+        """)},
+})
+INVALID_JSON["05-objective-terms"] = "a git merge conflict"
+
+# --- 06: one step of simulated annealing -----------------------------------------------------------
+
+COOLING = _code("""
+def temperature(iteration, initial, factor=0.9, every=100):
+    return initial * factor ** (np.asarray(iteration) // every)
+""")
+METROPOLIS = _code("""
+def metropolis_accept(delta, temperature, uniform):
+    if delta <= 0:
+        return True
+    if temperature <= 0 or not np.isfinite(delta):
+        return False
+    return uniform < np.exp(-delta / temperature)
+""")
+PROPOSE = _code("""
+def propose(x, index, offset, lower, upper):
+    y = np.array(x, dtype=float)
+    y[index] = min(max(y[index] + offset, lower[index]), upper[index])
+    return y
+""")
+ANNEAL_STEP = _code("""
+def anneal_step(x, value, objective, index, offset, uniform, T, lower, upper):
+    y = propose(x, index, offset, lower, upper)
+    e = objective(y)
+    if metropolis_accept(e - value, T, uniform):
+        return y, e, True
+    return x, value, False
+""")
+A6 = dict(temperature=COOLING, metropolis_accept=METROPOLIS, propose=PROPOSE, anneal_step=ANNEAL_STEP)
+
+SUBMISSIONS["06-annealing-step"] = (A6, {
+    "cooling-every-iteration": {"temperature": _code("""
+        def temperature(iteration, initial, factor=0.9, every=100):
+            return initial * factor ** np.asarray(iteration)   # 10 % cooler each time
+        """)},
+    "cooling-times-one-tenth": {"temperature": _code("""
+        def temperature(iteration, initial, factor=0.9, every=100):
+            return initial * 0.1 ** (np.asarray(iteration) // every)   # reduced by 10 %
+        """)},
+    "metropolis-inverted": {"metropolis_accept": METROPOLIS.replace(
+        "    return uniform < np.exp(-delta / temperature)", "    return uniform > np.exp(-delta / temperature)")},
+    "metropolis-exp-plus": {"metropolis_accept": METROPOLIS.replace(
+        "    return uniform < np.exp(-delta / temperature)", "    return uniform < np.exp(delta / temperature)")},
+    "metropolis-rejects-level": {"metropolis_accept": METROPOLIS.replace("    if delta <= 0:", "    if delta < 0:   # only improvements")},
+    "propose-no-clip": {"propose": _code("""
+        def propose(x, index, offset, lower, upper):
+            y = np.array(x, dtype=float)
+            y[index] = y[index] + offset
+            return y
+        """)},
+    "raises": {
+        "metropolis_accept": _code("""
+        import math
+
+        def metropolis_accept(delta, temperature, uniform):
+            p = math.exp(-delta / temperature)   # the acceptance probability
+            return delta <= 0 or uniform < p
+        """),
+        "anneal_step": "print(anneal_step(x0, toy_objective(x0), toy_objective, 2, 0.08, 0.5, T0, LOWER, UPPER))   # called before it is defined\n\n" + ANNEAL_STEP,
+    },
+    "loops-forever": {"temperature": _code("""
+        def temperature(iteration, initial, factor=0.9, every=100):
+            T, k = initial, iteration
+            while k >= every:   # one cooling per full 100 iterations
+                T = T * factor
+                # forgot: k = k - every
+            return T
+        """)},
+})
+INVALID_JSON["06-annealing-step"] = "empty (a save that failed)"
+
 
 def fill(student_nb, answers: dict[str, str]):
     """The student notebook with the answer cell defining each function replaced by its source."""
@@ -386,11 +536,13 @@ def _broken_json(text: str, how: str) -> str:
 
 
 def write_all(student_notebooks: dict[str, pathlib.Path], out: pathlib.Path = HERE) -> list[pathlib.Path]:
-    """Write every submission of every assignment from its student notebook; the paths written."""
+    """Write every submission of each assignment in ``student_notebooks`` from its student notebook; the paths written."""
     import nbformat
 
     written = []
     for assignment, (correct, subs) in SUBMISSIONS.items():
+        if assignment not in student_notebooks:
+            continue
         student = nbformat.read(student_notebooks[assignment], as_version=4)
         folder = out / assignment
         folder.mkdir(parents=True, exist_ok=True)
@@ -407,15 +559,20 @@ def write_all(student_notebooks: dict[str, pathlib.Path], out: pathlib.Path = HE
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("names", nargs="*", metavar="NAME", help="assignments to rewrite (default: all)")
     parser.add_argument("--build", help="a folder where `python -m workbench.grading build` wrote the assignments (default: build them now)")
     args = parser.parse_args(argv)
     from workbench.grading import build
 
+    names = args.names or list(SUBMISSIONS)
+    unknown = sorted(set(names) - set(SUBMISSIONS))
+    if unknown:
+        parser.error(f"no submissions defined for {unknown} (known: {', '.join(SUBMISSIONS)})")
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(args.build) if args.build else pathlib.Path(tmp)
         if not args.build:
-            build(list(SUBMISSIONS), out=out, run_tests=False)
-        students = {name: out / name / "student" / f"{name}.ipynb" for name in SUBMISSIONS}
+            build(names, out=out, run_tests=False)
+        students = {name: out / name / "student" / f"{name}.ipynb" for name in names}
         for path in write_all(students):
             print(path.relative_to(HERE))
     return 0
