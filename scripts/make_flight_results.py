@@ -23,7 +23,7 @@ from workbench.simulate import build
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "lessons" / "data" / "flights"
-SHIPPED = ("eagle-full", "raven-full", "sparrow-full", "eagle-gust", "eagle-takeoff", "raven-takeoff", "eagle-turn-left", "eagle-landing")
+SHIPPED = ("eagle-full", "raven-full", "sparrow-full", "eagle-gust", "eagle-takeoff", "raven-takeoff", "eagle-turn-left", "eagle-landing", "eagle-cruise")
 
 
 def main(argv=None) -> int:

@@ -114,3 +114,46 @@ def test_simulate_reports_a_bad_bird_without_a_traceback(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "broken.toml" in err and "Traceback" not in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+# --- workbench fly -----------------------------------------------------------------------
+
+
+def test_fly_synthesizes_writes_results_plots_animation_and_resumes(tmp_path, capsys):
+    from PIL import Image
+
+    from workbench import synthesis
+
+    argv = ["fly", "eagle", "--path", "eagle-cruise", "--iterations", "3", "--max-beats", "2", "--seed", "2", "--out", str(tmp_path)]
+    assert cli.main(argv) == 0
+    captured = capsys.readouterr()
+    assert "synthesizing eagle-cruise" in captured.out and "max_beats: 2 wingbeats" in captured.out
+    assert "beat 1:" in captured.err  # the per-beat line under the progress bars
+    arrays, summary = synthesis.load_result(tmp_path)
+    assert summary["beats"] == 2 and summary["settings"]["seed"] == 2 and summary["status"] == "max_beats"
+    for name in ("flight-summary.png", "annealing-first-beat.png"):
+        assert Image.open(tmp_path / name).size[0] >= 600, name
+    assert (tmp_path / "flight.mp4").stat().st_size > 10_000 and Image.open(tmp_path / "flight.gif").n_frames >= 2
+    assert arrays["feather_lift"].shape[0] >= 2
+    # A finished run resumed from its checkpoint ends with the same flight.
+    assert cli.main(argv + ["--resume", "--no-animation"]) == 0
+    again, _ = synthesis.load_result(tmp_path)
+    assert again["states"].tobytes() == arrays["states"].tobytes()
+    # Another seed on the same folder: the checkpoint is refused, in one line.
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--iterations", "3", "--max-beats", "2", "--seed", "3", "--out", str(tmp_path), "--resume"]) == 2
+    assert "differs in settings" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "argv, named",
+    [
+        (["fly", "eagle", "--path", "no-such-path"], "no-such-path"),
+        (["fly", "no-such-bird", "--path", "eagle-cruise"], "no-such-bird"),
+        (["fly", "eagle", "--path", "eagle-cruise", "--iterations", "0"], "--iterations"),
+        (["fly", "eagle", "--path", "eagle-cruise", "--max-beats", "0"], "--max-beats"),
+    ],
+)
+def test_fly_rejects_bad_input_in_one_line(tmp_path, capsys, argv, named):
+    assert cli.main(argv + ["--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert named in err and "Traceback" not in err

@@ -70,6 +70,7 @@ def test_bird_files_ship_with_the_package():
     assert {"eagle.toml", "raven.toml", "sparrow.toml"} <= names
     package_data = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
     assert "*.toml" in package_data["workbench.bird_files"]
+    assert "paths/*.toml" in package_data["workbench.bird_files"]  # the scenario files ship too
 
 
 def readme_command(heading: str) -> str:
@@ -106,7 +107,7 @@ def test_viz_reexports_one_call_figures_lazily():
 def test_both_readme_commands_install_the_system_packages_first():
     """System packages come from the project's script, not by hand: EGL for off-screen pyvista, Chromium for the browser tests."""
     main, tests = readme_command("Run the main job"), readme_command("Run the tests")
-    assert main.startswith("bash scripts/install-system.sh &&") and "workbench simulate" in main
+    assert main.startswith("bash scripts/install-system.sh &&") and "workbench fly " in main and "--path" in main
     assert tests.startswith("bash scripts/install-system.sh --browser &&")
     script = (ROOT / "scripts" / "install-system.sh").read_text()
     for package in ("libegl1", "libegl-mesa0", "libgl1-mesa-dri", "chromium", "fonts-dejavu-core"):

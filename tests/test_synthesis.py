@@ -45,7 +45,7 @@ def test_beats_restart_inside_the_blend_window(short_run):
     np.testing.assert_allclose(np.diff(t), dt, rtol=1e-6)  # one continuous rollout, no gaps or repeats
     period = 1.0 / load_bird("eagle").reference.wingbeat_frequency
     for b in beats:
-        assert 0.7 * period - 1e-12 <= b.duration <= 1.4 * period + 1e-12
+        assert 0.5 * period - 1e-12 <= b.duration <= 1.5 * period + 1e-12
 
 
 def test_the_committed_flight_is_the_simulation_of_the_chosen_beats(short_run, eagle_sim):

@@ -304,7 +304,10 @@ class _Progress:
                 self.path_bar = self._tqdm(total=round(info["length"], 1), desc="path (m)", unit="m", position=0, dynamic_ncols=True)
             self.path_bar.n = round(min(info["s"], info["length"]), 1)
             self.path_bar.set_postfix_str(f"beat {info['index']}, t = {info['time']:.2f} s")
-            self.beat_bar = self._tqdm(total=self.iterations, desc=f"beat {info['index']}", unit="it", position=1, leave=False, dynamic_ncols=True)
+            # disable=None: the iteration bar only on a terminal (a log gets the per-beat lines)
+            self.beat_bar = self._tqdm(
+                total=self.iterations, desc=f"beat {info['index']}", unit="it", position=1, leave=False, dynamic_ncols=True, disable=None, mininterval=0.2
+            )
         elif event == "iteration" and self.beat_bar is not None:
             self.beat_bar.n = info["k"]
             self.beat_bar.set_postfix_str(f"best E {info['best']:.4g}")
@@ -337,6 +340,7 @@ def fly_path(
     workers: int = 2,
     animation: bool = True,
     slowdown: float = 2.0,
+    max_beats: int | None = None,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (module docstring)."""
     import matplotlib
@@ -354,6 +358,8 @@ def fly_path(
 
     if iterations < 1:
         raise ParameterError("--iterations", iterations, "a whole number of annealing iterations >= 1")
+    if max_beats is not None and max_beats < 1:
+        raise ParameterError("--max-beats", max_beats, "a whole number of wingbeats >= 1")
     bird = load_bird(bird_name)
     scenario = load_scenario(path_name)
     _say(f"building the {bird.name} simulator (a first compiled run spends 5-10 s in gcc; cached afterwards)")
@@ -365,7 +371,7 @@ def fly_path(
     progress = _Progress(iterations)
     try:
         result = synthesis.synthesize(
-            bird, scenario, out=out_dir, resume=resume, simulator=sim, progress=progress, iterations=iterations, seed=seed, workers=workers
+            bird, scenario, out=out_dir, resume=resume, simulator=sim, progress=progress, iterations=iterations, seed=seed, workers=workers, max_beats=max_beats
         )
     finally:
         progress.close()
@@ -410,6 +416,7 @@ def _parser() -> argparse.ArgumentParser:
     fly_cmd.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>/<path>)")
     fly_cmd.add_argument("--resume", action="store_true", help="continue an interrupted run from the checkpoint in --out")
     fly_cmd.add_argument("--workers", type=int, default=2, help="candidates evaluated at once; the result does not depend on it (default: 2)")
+    fly_cmd.add_argument("--max-beats", type=int, default=None, help="stop after this many wingbeats (default: at the path's end)")
     fly_cmd.add_argument("--no-animation", action="store_true", help="skip the MP4/GIF")
 
     simulate = commands.add_parser("simulate", help="fly a bird's default wingbeats; write trajectory, plots, animation")
@@ -438,7 +445,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "fly":
             out = args.out or Path("results") / stem / Path(args.path).stem
             written = fly_path(
-                args.bird, args.path, out, seed=args.seed, iterations=args.iterations, resume=args.resume, workers=args.workers, animation=not args.no_animation
+                args.bird, args.path, out, seed=args.seed, iterations=args.iterations, resume=args.resume, workers=args.workers, animation=not args.no_animation,
+                max_beats=args.max_beats,
             )
             complete = True
         elif args.command == "simulate":

@@ -26,10 +26,13 @@ Choices the paper leaves open (arguments of :class:`SynthesisSettings`):
   the restart time must be known before the next beat is chosen); the next
   beat is then kept at least ``2 tb`` long, as a blend requires.
 * The beat duration is searched in ``duration_range`` times the bird's
-  reference wingbeat period (default 0.7-1.4). With Table 1's whole range
-  (20 ms - 2 s) annealing drives ``u_T`` to 20 ms: E, measured at the end of
-  the beat, is smallest for the shortest window (measured: eagle cruise,
-  E 3781 -> 17 with ``u_T`` = 20 ms).
+  reference wingbeat period (default 0.5-1.5: up to twice the cruise
+  frequency, which takeoffs use). With Table 1's whole range (20 ms - 2 s)
+  annealing drives ``u_T`` to 20 ms: E, measured at the end of the beat, is
+  smallest for the shortest window (measured: eagle cruise, E 3781 -> 17
+  with ``u_T`` = 20 ms). With 0.7-1.4 the eagle's takeoff beats sat at the
+  upper frequency bound and fell 2.7 m behind the path in 8 beats; with
+  0.5-1.5 it lags by 0.75 m at most and catches up.
 * Symmetric beats (17 parameters) for planar scenarios without side wind,
   asymmetric (27) otherwise (turns, gusts).
 * A run stops when the bird's closest path point is within ``end_margin``
@@ -98,7 +101,7 @@ class SynthesisSettings:
     workers: int = 2  #: candidates evaluated at once (exact speculative annealing, :mod:`workbench.anneal`)
     step: float = STEP
     temperature_scale: float = TEMPERATURE_SCALE
-    duration_range: tuple = (0.7, 1.4)  #: beat duration bounds, times the bird's reference period
+    duration_range: tuple = (0.5, 1.5)  #: beat duration bounds, times the bird's reference period
     symmetric: bool | None = None  #: None: symmetric beats for planar scenarios without side wind
     time_limit_factor: float = 1.6
     end_margin: float | None = None  #: m; default a quarter of a reference beat's travel at the end speed
