@@ -23,6 +23,7 @@ dependencies:
   - jupyterlab>=4
   - ipykernel>=6
   - otter-grader>=7,<8
+  - pandas>=2             # lesson 10's table of flights
   # test
   - pytest>=8
   - pinocchio>=3

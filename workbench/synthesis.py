@@ -77,6 +77,8 @@ __all__ = [
     "FlightResult",
     "CheckpointError",
     "synthesize",
+    "BeatProblem",
+    "first_beat_problem",
     "load_result",
     "flight_trajectory",
     "initial_flight_state",
@@ -539,16 +541,9 @@ def synthesize(
     wind = _wind(scenario)
     mass = float(bird.mass)
     f_ref = float(bird.reference.wingbeat_frequency)
-    symmetric = _is_planar(scenario) if settings.symmetric is None else bool(settings.symmetric)
-    end_speed = float(scenario.path.speed(scenario.path.length))
-    end_margin = settings.end_margin if settings.end_margin is not None else max(0.5 * end_speed / f_ref, 1e-3 * scenario.path.length)
-    lost = settings.lost_distance if settings.lost_distance is not None else 3.0 * float(bird.reference.span)
-    settings = dataclasses.replace(settings, end_margin=float(end_margin), lost_distance=float(lost))
+    settings, symmetric, window, path = _setup(bird, scenario, settings)
+    end_margin = settings.end_margin
     time_limit = settings.time_limit_factor * _nominal_time(scenario.path) + 2.0 / f_ref
-    window = 4.0 * float(_numpy.max(scenario.path.speeds)) * settings.duration_range[1] / f_ref + 1.0
-    # The path the beats are judged on runs on straight past the end, so the last beat is
-    # not pulled back toward the end point; the run stops half a beat before it.
-    path = _extended(scenario.path, window)
     path_end = float(path.closest(scenario.path.point(scenario.path.length)))
     reference = {
         "mass_kg": mass,
@@ -599,7 +594,7 @@ def synthesize(
             break
         report("beat_start", index=k, time=loop.t_s, s=s_c, length=path_end)
         started = time.perf_counter()
-        record, committed = _one_beat(sim, bird, path, wind, loop, s_c, k, settings, symmetric, mass, window, report)
+        record, committed = _one_beat(_problem(sim, bird, scenario, path, wind, loop, s_c, settings, symmetric, window), k, settings, report)
         loop.wall += time.perf_counter() - started
         if record is None:
             loop.status, loop.message = "diverged", committed
@@ -636,27 +631,155 @@ def synthesize(
     return result
 
 
-def _one_beat(sim, bird, path, wind, loop: _Loop, s_c, k, settings, symmetric, mass, window, report):
-    """Anneal beat ``k`` from the loop's state; returns ``(record, committed trajectory)`` or ``(None, message)``."""
-    merge = merging_path(path, loop.x[:3], s_c)
-    prev, prev_start, T, t_s, x = loop.prev, loop.prev_start, loop.T, loop.t_s, loop.x
-    tb = 0.25 * float(prev.duration) if prev is not None else 0.0
-    lo, hi = _bounds(bird, settings, symmetric, 2.0 * tb)
-    beats_of = (lambda b: [prev, b]) if prev is not None else (lambda b: [b])
-    starts = [prev_start, T] if prev is not None else [T]
+@dataclasses.dataclass(frozen=True, eq=False)
+class BeatProblem:
+    """One wingbeat's optimization as the loop sets it up (§5, §6): what annealing minimizes.
 
-    start_state = (lambda beat: x) if prev is not None else (lambda beat: _on_pattern(x, beat, bird.limits))
+    The bird's state ``x0`` at the restart ``t_s`` (``T - tb``, or 0 for the
+    first beat); the previous beat ``prev`` (None for the first) it blends out
+    of; the beat being chosen starts at ``T``. A candidate ``u`` (a vector in
+    ``WingbeatParams`` order, 17 entries when ``symmetric``) is simulated
+    from ``t_s`` to the end of its beat and judged by the six terms of §5.1
+    against the merging path ``path`` (``p'``).
+    """
 
-    def objective(vector):
-        beat = WingbeatParams.from_vector(vector)
+    simulator: Simulator
+    scenario: Scenario
+    path: FlightPath  #: the merging path p' the beat is judged on
+    x0: _numpy.ndarray  #: the state at the restart
+    t_s: float
+    T: float
+    prev: WingbeatParams | None
+    prev_start: float
+    lower: _numpy.ndarray
+    upper: _numpy.ndarray
+    x_start: _numpy.ndarray  #: where annealing starts: the previous beat, or the first beat's start
+    symmetric: bool
+    window: float  #: how far along the path (m) the closest point is searched
+    wind: Wind
+    route: FlightPath  #: the scenario's path (continued straight past its end) progress is measured on
+    s_start: float  #: arc length on ``route`` closest to the bird at the restart
+    forward: _numpy.ndarray | None = None  #: facing to keep on vertical path stretches (Appendix B)
+
+    @property
+    def sim(self) -> Simulator:
+        return self.simulator
+
+    @property
+    def bird(self) -> Bird:
+        return self.simulator.bird
+
+    @property
+    def names(self) -> tuple:
+        return WingbeatParams.names(self.symmetric)
+
+    def beat(self, vector) -> WingbeatParams:
+        """The WingbeatParams of a candidate vector."""
+        return WingbeatParams.from_vector(_numpy.asarray(vector, dtype=float), symmetric=self.symmetric)
+
+    def vector(self, base=None, clip=True, **values) -> _numpy.ndarray:
+        """``base`` (default ``x_start``) with entries replaced by name (``vector(uT=0.3)``), clipped to the bounds unless ``clip=False``."""
+        x = _numpy.array(self.x_start if base is None else base, dtype=float)
+        for name, value in values.items():
+            if name not in self.names:
+                raise ParameterError("name", name, f"one of {self.names}")
+            x[self.names.index(name)] = value
+        return _numpy.clip(x, self.lower, self.upper) if clip else x
+
+    def start_state(self, beat: WingbeatParams) -> _numpy.ndarray:
+        """The state a candidate starts from: ``x0``; for the first beat with the joints on its own pattern (:func:`_on_pattern`)."""
+        return self.x0 if self.prev is not None else _on_pattern(self.x0, beat, self.bird.limits)
+
+    def packed(self, beat: WingbeatParams) -> _numpy.ndarray:
+        """The simulator's parameter vector: the previous beat blended into ``beat`` at ``T`` (§4.3)."""
+        return _packed(self.prev, beat, self.prev_start, self.T)
+
+    def simulate(self, vector) -> Trajectory:
+        """Roll a candidate out from the restart to the end of its beat (raises SimulationDiverged)."""
+        beat = vector if isinstance(vector, WingbeatParams) else self.beat(vector)
+        return self.simulator.rollout(self.packed(beat), self.start_state(beat), self.t_s, self.T + float(beat.duration) - self.t_s, self.wind)
+
+    def evaluate(self, vector, trajectory=None, weights=None):
+        """The :class:`workbench.objective.Evaluation` of a candidate (simulated here unless ``trajectory`` is given)."""
+        beat = vector if isinstance(vector, WingbeatParams) else self.beat(vector)
+        traj = self.simulate(beat) if trajectory is None else trajectory
+        beats, starts = ([self.prev, beat], [self.prev_start, self.T]) if self.prev is not None else ([beat], [self.T])
+        w = self.bird.weights if weights is None else weights
+        return evaluate(traj, self.path, w, float(self.bird.mass), beats, starts, s_hint=0.0, window=self.window, previous_forward=self.forward)
+
+    def objective(self, vector):
+        """``(E, terms)`` of a candidate, for :func:`workbench.anneal.anneal`; a diverged one is ``(inf, inf, ...)``."""
         try:
-            traj = sim.rollout(_packed(prev, beat, prev_start, T), start_state(beat), t_s, T + float(beat.duration) - t_s, wind)
+            ev = self.evaluate(vector)
         except SimulationDiverged:
             return math.inf, _numpy.full(len(TERMS), math.inf)
-        ev = evaluate(traj, merge, bird.weights, mass, beats_of(beat), starts, s_hint=0.0, window=window, previous_forward=loop.forward)
         return ev.total, ev.terms.as_array()
 
-    x_start = _start_vector(prev, bird, symmetric, lo, hi, settings.start_beat)
+    def commit(self, beat: WingbeatParams) -> Trajectory:
+        """The chosen beat simulated up to the next beat's restart, ``T + u_T - u_T / 4`` (§6)."""
+        tb_next = 0.25 * float(beat.duration)
+        return self.simulator.rollout(self.packed(beat), self.start_state(beat), self.t_s, self.T + float(beat.duration) - tb_next - self.t_s, self.wind)
+
+
+def _problem(sim, bird, scenario, path, wind, loop: _Loop, s_c, settings, symmetric, window) -> BeatProblem:
+    prev = loop.prev
+    tb = 0.25 * float(prev.duration) if prev is not None else 0.0
+    lo, hi = _bounds(bird, settings, symmetric, 2.0 * tb)
+    return BeatProblem(
+        sim,
+        scenario,
+        merging_path(path, loop.x[:3], s_c),
+        loop.x,
+        loop.t_s,
+        loop.T,
+        prev,
+        loop.prev_start,
+        lo,
+        hi,
+        _start_vector(prev, bird, symmetric, lo, hi, settings.start_beat),
+        symmetric,
+        window,
+        wind,
+        path,
+        s_c,
+        loop.forward,
+    )
+
+
+def _setup(bird: Bird, scenario: Scenario, settings: SynthesisSettings):
+    """What the loop derives from the bird, scenario and settings: symmetry, margins, limits, the judged path."""
+    f_ref = float(bird.reference.wingbeat_frequency)
+    symmetric = _is_planar(scenario) if settings.symmetric is None else bool(settings.symmetric)
+    end_speed = float(scenario.path.speed(scenario.path.length))
+    end_margin = settings.end_margin if settings.end_margin is not None else max(0.5 * end_speed / f_ref, 1e-3 * scenario.path.length)
+    lost = settings.lost_distance if settings.lost_distance is not None else 3.0 * float(bird.reference.span)
+    settings = dataclasses.replace(settings, end_margin=float(end_margin), lost_distance=float(lost))
+    window = 4.0 * float(_numpy.max(scenario.path.speeds)) * settings.duration_range[1] / f_ref + 1.0
+    # The path the beats are judged on runs on straight past the end, so the last beat is
+    # not pulled back toward the end point; the run stops half a beat before it.
+    path = _extended(scenario.path, window)
+    return settings, symmetric, window, path
+
+
+def first_beat_problem(simulator: Simulator, scenario="", settings: SynthesisSettings | None = None) -> BeatProblem:
+    """The first wingbeat of ``scenario`` (default the bird's cruise) exactly as :func:`synthesize` anneals it.
+
+    For lessons and experiments: ``anneal(problem.objective, problem.x_start, problem.lower, problem.upper)``
+    is the synthesis's first beat.
+    """
+    bird = simulator.bird
+    scenario = scenario or f"{bird.name}-cruise"
+    scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    settings, symmetric, window, path = _setup(bird, scenario, SynthesisSettings() if settings is None else settings)
+    wind = _wind(scenario)
+    x0 = initial_flight_state(simulator, scenario.path, float(scenario.start_speed), wind.at(0.0))
+    loop = _Loop(x0, 0.0, 0.0)
+    s_c = float(path.closest(x0[:3], s_hint=0.0, window=window))
+    return _problem(simulator, bird, scenario, path, wind, loop, s_c, settings, symmetric, window)
+
+
+def _one_beat(problem: BeatProblem, k, settings, report):
+    """Anneal beat ``k``; returns ``(record, committed trajectory)`` or ``(None, message)``."""
     every = max(1, settings.iterations // 100)
 
     def on_iteration(j, candidate, value, accepted, temperature, best):
@@ -664,10 +787,10 @@ def _one_beat(sim, bird, path, wind, loop: _Loop, s_c, k, settings, symmetric, m
             report("iteration", index=k, k=j + 1, iterations=settings.iterations, value=value, best=best)
 
     result = anneal(
-        objective,
-        x_start,
-        lo,
-        hi,
+        problem.objective,
+        problem.x_start,
+        problem.lower,
+        problem.upper,
         iterations=settings.iterations,
         seed=_numpy.random.SeedSequence([int(settings.seed), k]),
         temperature_scale=settings.temperature_scale,
@@ -676,20 +799,20 @@ def _one_beat(sim, bird, path, wind, loop: _Loop, s_c, k, settings, symmetric, m
         callback=on_iteration,
     )
     if not math.isfinite(result.value):
-        return None, f"beat {k} at t = {t_s:.3f} s: every candidate diverged"
-    best = WingbeatParams.from_vector(result.x)
-    tb_next = 0.25 * float(best.duration)
-    committed = sim.rollout(_packed(prev, best, prev_start, T), start_state(best), t_s, T + float(best.duration) - tb_next - t_s, wind)
+        return None, f"beat {k} at t = {problem.t_s:.3f} s: every candidate diverged"
+    best = problem.beat(result.x)
+    committed = problem.commit(best)
+    path = problem.route
     end = committed.states[-1]
-    s_end = float(path.closest(end[:3], s_hint=s_c, window=window))
+    s_end = float(path.closest(end[:3], s_hint=problem.s_start, window=problem.window))
     speed = float(_numpy.linalg.norm(committed.velocity[-1]))
     h = result.history
     record = BeatRecord(
         index=k,
-        start=float(T),
-        restart=float(t_s),
+        start=float(problem.T),
+        restart=float(problem.t_s),
         params=best.to_vector(),
-        symmetric=symmetric,
+        symmetric=problem.symmetric,
         value=result.value,
         terms=result.terms,
         value_start=result.value_start,

@@ -25,7 +25,23 @@ _EXPORTS = {
     "scene": ("bird_meshes", "bird_scene", "render_bird", "wingtip_paths", "animate_flight", "interactive", "interactive_backend", "show_animation"),
     "rollout": ("plot_wingtip_paths", "plot_trunk_motion"),
     "flight": ("plot_trunk_path", "plot_joint_tracking", "plot_aero_forces", "plot_bird_pose", "animate_wingbeat", "explore_wingbeat"),
-    "synthesis": ("plot_flight_path", "plot_flight_speed", "plot_objective_terms", "plot_annealing", "plot_flight_summary"),
+    "synthesis": (
+        "plot_flight_path",
+        "plot_flight_speed",
+        "plot_objective_terms",
+        "plot_annealing",
+        "plot_flight_summary",
+        "beat_problem",
+        "objective_integrands",
+        "plot_weighted_terms",
+        "plot_objective_integrands",
+        "plot_duration_sweep",
+        "explore_objective",
+        "explore_annealing",
+        "load_flights",
+        "flights_table",
+        "explore_flights",
+    ),
 }
 _WHERE = {name: module for module, names in _EXPORTS.items() for name in names}
 
