@@ -376,7 +376,7 @@ def test_tethered_beat_errors(skeletons):
     "by tens of degrees within its first upstroke: the pitch reaction of folding elbows and wrists at high dihedral "
     "(no aero, no gravity: eagle pitch -30..+14 deg over one beat) and the aerodynamic pitching moment (the centre of "
     "pressure lies ~12 cm behind the eagle's COM; the tethered default beat has a 2.1 N m mean nose-down moment). "
-    "Beats that hold the attitude are what §5's E_r makes the annealing find. strict: this flags the day it passes.",
+    "Beats that hold the attitude are what §5's E_r makes the annealing find (tests/test_synthesis.py::test_annealing_finds_a_cruise_beat_that_flies). strict: this flags the day it passes.",
 )
 @pytest.mark.parametrize("name", BIRDS)
 def test_default_beat_free_flight_lift_of_the_order_of_weight(name, compiled):

@@ -188,3 +188,20 @@ def test_a_climb_too_steep_is_reported_not_a_crash(tmp_path, eagle_sim):
     z_bird = np.array([result.trajectory.position[np.searchsorted(result.trajectory.times, b.restart)][2] for b in result.beats])
     assert summary["max_deviation_m"] > 1.0
     assert np.any(z_bird < z_path - 1.0)  # it stays below the climb
+
+
+def test_annealing_finds_a_cruise_beat_that_flies(eagle_sim):
+    """The default beat tumbles in free flight (tests/test_simulate.py's strict xfail); §5's annealing fixes that.
+
+    One annealed wingbeat on the cruise path: the trunk stays on the path and
+    upright, and the wings carry the weight over the beat.
+    """
+    result = synthesis.synthesize("eagle", "eagle-cruise", iterations=300, seed=0, max_beats=1, simulator=eagle_sim)
+    beat, traj = result.beats[0], result.trajectory
+    assert beat.value < 0.05 * beat.value_start
+    assert beat.deviation < 0.1 and abs(beat.speed_error) < 1.5
+    pitch = np.degrees(traj.euler[:, 1])
+    assert np.abs(pitch).max() < 10.0
+    weight = float(load_bird("eagle").mass) * 9.81
+    lift = traj.aero_force[:, 2].mean() / weight
+    assert 0.8 < lift < 1.3, lift

@@ -316,9 +316,10 @@ class _Progress:
             r = info["record"]
             if self.beat_bar is not None:
                 self.beat_bar.close()
-            self.path_bar.write(
+            self._tqdm.write(
                 f"beat {r.index}: {1 / r.duration:.2f} Hz, E {r.value_start:.4g} -> {r.value:.4g}, "
-                f"off the path {r.deviation:.2f} m, speed error {r.speed_error:+.2f} m/s ({r.wall_time:.1f} s)"
+                f"off the path {r.deviation:.2f} m, speed error {r.speed_error:+.2f} m/s ({r.wall_time:.1f} s)",
+                file=sys.stderr,
             )
             self.path_bar.n = round(r.s, 1)
             self.path_bar.refresh()
