@@ -83,6 +83,7 @@ class FlightData:
     history_temperature: np.ndarray
     deviation: np.ndarray  #: (b,) m
     pennycuick_hz: float
+    beat_value_start: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(0))  #: (b,) E of each beat's annealing start
 
 
 def _rotate(quat, vec):
@@ -124,6 +125,7 @@ def flight_data(run) -> FlightData:
             _rows([b.history_temperature for b in beats]),
             run.deviations(),
             float(run.reference["pennycuick_1996_hz"]),
+            np.array([b.value_start for b in beats]),
         )
     if isinstance(run, tuple) and len(run) == 2 and isinstance(run[0], dict):
         a, summary = run
@@ -152,6 +154,7 @@ def flight_data(run) -> FlightData:
             a["history_temperature"],
             a["beat_deviation"],
             float(summary["reference"]["pennycuick_1996_hz"]),
+            np.array([float(b.get("E_start", np.inf)) for b in summary.get("per_beat", [])]),
         )
     raise ParameterError("run", type(run).__name__, "a FlightResult or the (arrays, summary) pair of workbench.synthesis.load_result")
 
@@ -267,11 +270,13 @@ def plot_annealing(history_or_run, beat: int | None = None, axes=None):
         keep = np.isfinite(temps)
         values, accepted, temps = values[keep], accepted[keep], temps[keep]
         current = np.empty_like(values)
-        cur = np.inf
+        start = float(d.beat_value_start[b]) if b < len(d.beat_value_start) else np.inf  # E of the annealing's start beat
+        cur = start
         for i, (v, a) in enumerate(zip(values, accepted)):
             cur = v if a else cur
             current[i] = cur
         best = np.minimum.accumulate(np.where(accepted, values, np.inf))
+        best = np.minimum(best, start)
     if axes is None:
         fig, axes = plt.subplots(2, 1, figsize=(8, 5), sharex=True, layout="constrained", height_ratios=(3, 1))
     else:
