@@ -37,6 +37,8 @@ from typing import NoReturn
 import numpy
 from scipy.interpolate import CubicSpline
 
+from workbench.birds import _Reader as _BirdReader
+from workbench.birds import available_birds
 from workbench.errors import BirdFileError, ParameterError
 from workbench.spatial import quat_to_rotation
 
@@ -960,24 +962,11 @@ _TOP_KEYS = ("format_version", "name", "description", "bird", "start", "path", "
 _GUST_KEYS = ("start_s", "duration_s", "vector_m_per_s", "ramp_s", "source")
 
 
-class _ScenarioReader:
-    """Reads one parsed scenario file; every check fails through :meth:`fail` (as ``birds._Reader``)."""
-
-    def __init__(self, path: str, data: dict):
-        self.path = path
-        self.data = data
-        self.sources: dict[str, str] = {}
+class _ScenarioReader(_BirdReader):
+    """Reads one parsed scenario file; every check fails through :meth:`fail` (the bird files' reader, another error)."""
 
     def fail(self, field: str, expected: str, found=None) -> NoReturn:
         raise PathFileError(self.path, field, expected, found)
-
-    def check_keys(self, table: dict, allowed, where: str = "") -> None:
-        """Reject keys not in ``allowed``: a misspelled key must not be ignored."""
-        for key in table:
-            if key not in allowed:
-                close = difflib.get_close_matches(key, list(allowed), n=1)
-                hint = f"; did you mean {close[0]!r}?" if close else ""
-                self.fail(f"{where}.{key}" if where else key, f"a known key here (one of {', '.join(allowed)}){hint}")
 
     def text(self, table: dict, where: str, key: str) -> str:
         field = f"{where}.{key}" if where else key
@@ -1100,8 +1089,6 @@ class _ScenarioReader:
     def bird(self) -> str:
         bird = self.text(self.data, "", "bird")
         if not _is_path(bird):
-            from workbench.birds import available_birds  # lazily: only to name the choices
-
             names = available_birds()
             if bird not in names:
                 close = difflib.get_close_matches(bird, names, n=1)
