@@ -28,7 +28,6 @@ from __future__ import annotations
 import dataclasses
 import difflib
 import math
-import os
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -38,7 +37,7 @@ import numpy
 from scipy.interpolate import CubicSpline
 
 from workbench.birds import _Reader as _BirdReader
-from workbench.birds import available_birds
+from workbench.birds import _is_path, available_birds  # a bare word is bundled, anything file-like a file
 from workbench.errors import BirdFileError, ParameterError
 from workbench.spatial import quat_to_rotation
 
@@ -898,14 +897,6 @@ def available_scenarios() -> tuple[str, ...]:
     if not folder.is_dir():
         return ()
     return tuple(sorted(p.name[: -len(".toml")] for p in folder.iterdir() if p.name.endswith(".toml")))
-
-
-def _is_path(name_or_path) -> bool:
-    # As workbench.birds: a bare word is bundled, anything file-like a file.
-    if isinstance(name_or_path, os.PathLike):
-        return True
-    text = str(name_or_path)
-    return text.endswith(".toml") or "/" in text or "\\" in text
 
 
 def load_scenario(name_or_path) -> Scenario:
