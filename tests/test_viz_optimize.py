@@ -113,7 +113,7 @@ def test_smoothing_app_shows_the_exact_and_smooth_derivatives(problem):
     peak, grad_peak, mean, grad_mean = curves["max"]
     assert grad_peak.max() == 1.0 and np.count_nonzero(grad_peak) == 1, "the exact max puts all its gradient on the peak sample"
     assert mean < peak and np.count_nonzero(grad_mean > 1e-3 * grad_mean.max()) > 1
-    up, dup, up_smooth, dup_smooth = curves["upstroke"]
+    up, dup, _, dup_smooth = curves["upstroke"]
     assert set(np.unique(up)) == {0.0, 1.0} and np.all(dup == 0.0), "the exact indicator is a step with no derivative"
     assert np.any(dup_smooth != 0.0)
     draws = app.blitter.full_draws

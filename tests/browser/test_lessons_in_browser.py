@@ -32,7 +32,9 @@ LESSON_FILES = sorted(LESSONS.glob("*.ipynb"))
 LATENCY_TARGET_S = 0.3
 #: Budget of each judged lesson (by its number): key press to updated figure, median, s.
 #: Lesson 07's slider re-simulates one wingbeat (issue 4: within 0.5 s on the fast path).
-LATENCY_BUDGETS_S = {"07": 0.5}  # lessons not listed: LATENCY_TARGET_S
+#: Lesson 11's first slider picks the sharpness of slices computed when its cell ran
+#: (viz.optimize.explore_slices): a blitted redraw of five artists, no simulation, so the target holds.
+LATENCY_BUDGETS_S = {"07": 0.5, "11": LATENCY_TARGET_S}  # lessons not listed: LATENCY_TARGET_S
 PRESSES = 5
 
 

@@ -47,9 +47,9 @@ from pathlib import Path
 
 import numpy
 
-from workbench.errors import ParameterError, SimulationDiverged, WorkbenchError
+from workbench.errors import ParameterError, SimulationDiverged
 from workbench.objective import TERMS
-from workbench.viz.apps import fast_mode  # noqa: F401 -- the lesson calls vo.fast_mode()
+from workbench.viz.apps import fast_mode  # the lesson calls vo.fast_mode() too
 
 __all__ = [
     "OPTIMIZER_COLOURS",
@@ -141,229 +141,6 @@ def plot_comparison(comparison, max_beats: int = 6):
             ax.set_ylabel("left wing joint angle (deg)")
             ax.legend(fontsize=7, ncols=2)
     return fig
-
-
-# =====================================================================================
-# Annealing against IPOPT on one beat (lesson 11)
-# =====================================================================================
-
-#: Version of the JSON that :func:`save_runs` writes.
-RUNS_FORMAT = 1
-
-#: Per-evaluation arrays of an optimizer's history that :func:`save_runs` keeps (annealing's; the candidates are left out).
-_KEPT_EXTRAS = ("accepted", "temperatures", "indices")
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class OptimizerRuns:
-    """Optimizers run on one beat from the same start (:func:`run_optimizers`, :func:`load_runs`).
-
-    ``results`` maps each optimizer's name to its
-    :class:`~workbench.optimize.base.OptimizerResult` (judged on the exact E
-    of §5.1; the history holds every evaluation with its wall time since the
-    optimizer started). ``setup_seconds`` is the time spent before that
-    clock started: building the gradient libraries (compiling them the first
-    time, then loading them from the disk cache), 0 for annealing.
-    """
-
-    bird: str
-    scenario: str
-    names: tuple  #: the beat's parameter names (Table 1)
-    x_start: numpy.ndarray  #: where every optimizer started
-    lower: numpy.ndarray
-    upper: numpy.ndarray
-    results: dict  #: optimizer name -> OptimizerResult
-    setup_seconds: dict  #: optimizer name -> s of building, compiling or loading its libraries
-    settings: dict  #: what ran (iterations, IPOPT's iterations and sharpness, seed, mode, ...)
-    note: str = ""  #: where the runs come from
-
-    @property
-    def value_start(self) -> float:
-        """The exact E of the start beat."""
-        return float(next(iter(self.results.values())).value_start) if self.results else math.nan
-
-    def at_bound(self, name: str, parameter: str = "uT", tolerance: float = 1e-3) -> str:
-        """``"lower"``, ``"upper"`` or ``""``: whether optimizer ``name``'s beat has ``parameter`` at a bound (within ``tolerance`` of its range)."""
-        i = self.names.index(parameter)
-        x, lo, hi = float(self.results[name].x[i]), float(self.lower[i]), float(self.upper[i])
-        span = hi - lo
-        return "lower" if x - lo <= tolerance * span else "upper" if hi - x <= tolerance * span else ""
-
-
-def _optimizer(name, iterations, ipopt_iterations, sharpness, passes, mode, workers, anneal_iterations):
-    from workbench.optimize import Annealing, make_optimizer
-
-    if name == "anneal":
-        return make_optimizer("anneal", iterations=int(iterations), workers=int(workers))
-    gradient = {"iterations": int(ipopt_iterations), "sharpness": sharpness, "passes": int(passes), "mode": mode}
-    if name == "hybrid":
-        return make_optimizer("hybrid", annealing=Annealing(workers=int(workers)), anneal_iterations=int(anneal_iterations), **gradient)
-    return make_optimizer(name, **gradient)
-
-
-def _prepare(problem, optimizer, mode) -> float:
-    """Build (compile, or load from the disk cache) the libraries a gradient optimizer needs: the seconds it took."""
-    from workbench.optimize.multiple_shooting import multiple_shooting_model
-    from workbench.optimize.shooting import beat_model, horizon_for
-
-    started = time.perf_counter()
-    if optimizer.name in ("ipopt", "hybrid"):
-        beat_model(problem.simulator, problem.symmetric, horizon_for(problem), mode)
-    elif optimizer.name == "ipopt-ms":
-        multiple_shooting_model(problem.simulator, problem.symmetric, horizon_for(problem), optimizer.segments, mode)
-    else:
-        return 0.0
-    return time.perf_counter() - started
-
-
-def run_optimizers(
-    problem,
-    optimizers=("anneal", "ipopt"),
-    *,
-    iterations: int = 1000,
-    ipopt_iterations: int = 30,
-    sharpness: float | None = 20.0,
-    passes: int = 2,
-    anneal_iterations: int = 200,
-    seed: int = 0,
-    mode: str = "auto",
-    workers: int = 2,
-    callback=None,
-) -> OptimizerRuns:
-    """Run optimizers of :mod:`workbench.optimize` on one beat, each from the problem's start (§5.2 and beyond).
-
-    Parameters
-    ----------
-    problem : workbench.synthesis.BeatProblem
-        The beat (:func:`workbench.synthesis.first_beat_problem`).
-    optimizers : sequence of str
-        Names of :data:`workbench.optimize.OPTIMIZERS`.
-    iterations : int
-        Annealing's iterations (§5.2: 1000).
-    ipopt_iterations, sharpness, passes : int, float or None, int
-        IPOPT's ``max_iter`` per pass, the :class:`~workbench.objective.Smoothing`
-        of the E it minimizes (None: the exact E) and its passes
-        (:class:`workbench.optimize.Ipopt`); the same for ``"ipopt-ms"`` and
-        the hybrid's polish.
-    anneal_iterations : int
-        The hybrid's annealing before IPOPT.
-    seed : int
-        Annealing's seed: ``SeedSequence([seed, 0])``, the synthesis's for its first beat.
-    mode : {"auto", "compiled", "interpreted"}
-        How the gradient libraries run (:mod:`workbench.compiled`): compiled
-        (about 40 s of gcc per bird the first time, then cached on disk) or
-        CasADi's interpreter (no compiler, several times slower per call).
-    workers : int
-        Annealing's threads (the same result for any number).
-    callback : callable, optional
-        ``callback(name, k, value, best)`` after every evaluation.
-
-    Returns
-    -------
-    OptimizerRuns
-        The libraries are built before each optimizer's clock starts, so the
-        histories time the optimization alone; ``setup_seconds`` says what the
-        build cost.
-    """
-    from workbench.optimize import OPTIMIZERS
-
-    names = tuple(optimizers)
-    unknown = [n for n in names if n not in OPTIMIZERS]
-    if unknown or not names:
-        raise ParameterError("optimizers", list(names), f"one or more of {', '.join(OPTIMIZERS)}")
-    results, setup = {}, {}
-    for name in names:
-        optimizer = _optimizer(name, iterations, ipopt_iterations, sharpness, passes, mode, workers, anneal_iterations)
-        setup[name] = _prepare(problem, optimizer, mode)
-        report = None if callback is None else (lambda k, value, best, _name=name: callback(_name, k, value, best))
-        results[name] = optimizer.optimize(problem, seed=numpy.random.SeedSequence([int(seed), 0]), callback=report)
-    settings = {
-        "iterations": int(iterations),
-        "ipopt_iterations": int(ipopt_iterations),
-        "sharpness": None if sharpness is None else float(sharpness),
-        "passes": int(passes),
-        "anneal_iterations": int(anneal_iterations),
-        "seed": int(seed),
-        "mode": mode,
-        "workers": int(workers),
-    }
-    return OptimizerRuns(
-        problem.bird.name, problem.scenario.name, tuple(problem.names), numpy.array(problem.x_start, dtype=float),
-        numpy.array(problem.lower, dtype=float), numpy.array(problem.upper, dtype=float), results, setup, settings, "run here",
-    )  # fmt: skip
-
-
-def _jsonable(value):
-    if isinstance(value, (numpy.floating, numpy.integer, numpy.bool_)):
-        return value.item()
-    if isinstance(value, numpy.ndarray):
-        return value.tolist()
-    return value
-
-
-def save_runs(runs: OptimizerRuns, path, note: str = "") -> Path:
-    """Write ``runs`` as JSON to ``path`` (every evaluation's E, wall time and kind; annealing's acceptance); returns the path."""
-    out = {
-        "format_version": RUNS_FORMAT,
-        "bird": runs.bird,
-        "scenario": runs.scenario,
-        "names": list(runs.names),
-        "x_start": runs.x_start.tolist(),
-        "lower": runs.lower.tolist(),
-        "upper": runs.upper.tolist(),
-        "setup_seconds": runs.setup_seconds,
-        "settings": runs.settings,
-        "note": note or runs.note,
-        "results": {},
-    }
-    for name, r in runs.results.items():
-        h = r.history
-        out["results"][name] = {
-            "x": numpy.asarray(r.x, dtype=float).tolist(),
-            "value": float(r.value),
-            "terms": numpy.asarray(r.terms, dtype=float).tolist(),
-            "value_start": float(r.value_start),
-            "evaluations": int(r.evaluations),
-            "status": r.status,
-            "message": r.message,
-            "extras": {k: _jsonable(v) for k, v in r.extras.items() if isinstance(_jsonable(v), (int, float, str, bool, type(None)))},
-            "history": {
-                "values": numpy.asarray(h.values, dtype=float).tolist(),
-                "wall_times": numpy.asarray(h.wall_times, dtype=float).tolist(),
-                "kinds": [str(k) for k in h.kinds],
-                "extras": {k: numpy.asarray(h.extras[k]).tolist() for k in _KEPT_EXTRAS if k in h.extras},
-            },
-        }
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(out, indent=None, allow_nan=True))
-    return path
-
-
-def load_runs(path) -> OptimizerRuns:
-    """The :class:`OptimizerRuns` that :func:`save_runs` wrote (raises ParameterError naming the file on another format)."""
-    from workbench.optimize.base import OptimizerHistory, OptimizerResult
-
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, ValueError) as e:
-        raise ParameterError("path", str(path), f"a JSON file written by save_runs ({e})") from None
-    if not isinstance(data, dict) or data.get("format_version") != RUNS_FORMAT:
-        raise ParameterError(f"{path}: format_version", data.get("format_version") if isinstance(data, dict) else None, f"{RUNS_FORMAT} (save_runs)")
-    results = {}
-    for name, r in data["results"].items():
-        h = r["history"]
-        extras = {k: numpy.asarray(v, dtype=bool if k == "accepted" else float) for k, v in h.get("extras", {}).items()}
-        history = OptimizerHistory(numpy.asarray(h["values"], dtype=float), numpy.asarray(h["wall_times"], dtype=float), numpy.asarray(h["kinds"], dtype=str), extras)
-        results[name] = OptimizerResult(
-            name, numpy.asarray(r["x"], dtype=float), float(r["value"]), numpy.asarray(r["terms"], dtype=float), float(r["value_start"]),
-            history, int(r["evaluations"]), r["status"], r.get("message", ""), r.get("extras", {}),
-        )  # fmt: skip
-    return OptimizerRuns(
-        data["bird"], data["scenario"], tuple(data["names"]), numpy.asarray(data["x_start"], dtype=float), numpy.asarray(data["lower"], dtype=float),
-        numpy.asarray(data["upper"], dtype=float), results, dict(data["setup_seconds"]), dict(data["settings"]), data.get("note", ""),
-    )  # fmt: skip
 
 
 # =====================================================================================
@@ -821,9 +598,9 @@ def explore_smoothing(problem, trajectory=None):
     # the max
     t = data.t
     ax_m.plot(t, data.speed, color="0.5", lw=1.0, label="|ω(t)| of the beat")
-    peak_line = ax_m.axhline(first["max"][0], color=EXACT_COLOUR, lw=1.2, label="max |ω|")
+    ax_m.axhline(first["max"][0], color=EXACT_COLOUR, lw=1.2, label="max |ω|")
     (mean_line,) = ax_m.plot([], [], color=SMOOTH_COLOUR, lw=1.2, label="power mean")
-    (g_exact,) = twins[1].plot(t, first["max"][1], color=EXACT_COLOUR, lw=1.0, ls="--", label="∂max/∂|ω_k| (AD)")
+    twins[1].plot(t, first["max"][1], color=EXACT_COLOUR, lw=1.0, ls="--", label="∂max/∂|ω_k| (AD)")
     (g_smooth,) = twins[1].plot([], [], color=SMOOTH_COLOUR, lw=1.0, ls="--", label="∂mean/∂|ω_k| (AD)")
     ax_m.set_xlabel("time in the beat (s)")
     ax_m.set_ylabel("|ω| (rad/s)")
@@ -831,7 +608,6 @@ def explore_smoothing(problem, trajectory=None):
     twins[1].set_yscale("symlog", linthresh=1e-3)
     twins[1].set_ylim(0, 1.5)
     ax_m.set_title("the max of E_w: all the gradient on one sample", fontsize=9)
-    del peak_line
 
     # the upstroke indicator
     ts = t[:-1]
@@ -865,7 +641,7 @@ def explore_smoothing(problem, trajectory=None):
         peak, grad_peak, mean, grad_mean = c["max"]
         mean_line.set_data([t[0], t[-1]], [mean, mean])
         g_smooth.set_data(t, grad_mean)
-        up, dup, up_smooth, dup_smooth = c["upstroke"]
+        _, _, up_smooth, dup_smooth = c["upstroke"]
         u_s.set_data(ts, up_smooth)
         du_s.set_data(ts, dup_smooth)
         ex, sm = c["E_w"]
@@ -1011,6 +787,229 @@ def plot_beat_gradients(gradients: BeatGradients, axes=None):
     return ax.figure
 
 
+# =====================================================================================
+# Annealing against IPOPT on one beat (lesson 11)
+# =====================================================================================
+
+#: Version of the JSON that :func:`save_runs` writes.
+RUNS_FORMAT = 1
+
+#: Per-evaluation arrays of an optimizer's history that :func:`save_runs` keeps (annealing's; the candidates are left out).
+_KEPT_EXTRAS = ("accepted", "temperatures", "indices")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class OptimizerRuns:
+    """Optimizers run on one beat from the same start (:func:`run_optimizers`, :func:`load_runs`).
+
+    ``results`` maps each optimizer's name to its
+    :class:`~workbench.optimize.base.OptimizerResult` (judged on the exact E
+    of §5.1; the history holds every evaluation with its wall time since the
+    optimizer started). ``setup_seconds`` is the time spent before that
+    clock started: building the gradient libraries (compiling them the first
+    time, then loading them from the disk cache), 0 for annealing.
+    """
+
+    bird: str
+    scenario: str
+    names: tuple  #: the beat's parameter names (Table 1)
+    x_start: numpy.ndarray  #: where every optimizer started
+    lower: numpy.ndarray
+    upper: numpy.ndarray
+    results: dict  #: optimizer name -> OptimizerResult
+    setup_seconds: dict  #: optimizer name -> s of building, compiling or loading its libraries
+    settings: dict  #: what ran (iterations, IPOPT's iterations and sharpness, seed, mode, ...)
+    note: str = ""  #: where the runs come from
+
+    @property
+    def value_start(self) -> float:
+        """The exact E of the start beat."""
+        return float(next(iter(self.results.values())).value_start) if self.results else math.nan
+
+    def at_bound(self, name: str, parameter: str = "uT", tolerance: float = 1e-3) -> str:
+        """``"lower"``, ``"upper"`` or ``""``: whether optimizer ``name``'s beat has ``parameter`` at a bound (within ``tolerance`` of its range)."""
+        i = self.names.index(parameter)
+        x, lo, hi = float(self.results[name].x[i]), float(self.lower[i]), float(self.upper[i])
+        span = hi - lo
+        return "lower" if x - lo <= tolerance * span else "upper" if hi - x <= tolerance * span else ""
+
+
+def _optimizer(name, iterations, ipopt_iterations, sharpness, passes, mode, workers, anneal_iterations):
+    from workbench.optimize import Annealing, make_optimizer
+
+    if name == "anneal":
+        return make_optimizer("anneal", iterations=int(iterations), workers=int(workers))
+    gradient = {"iterations": int(ipopt_iterations), "sharpness": sharpness, "passes": int(passes), "mode": mode}
+    if name == "hybrid":
+        return make_optimizer("hybrid", annealing=Annealing(workers=int(workers)), anneal_iterations=int(anneal_iterations), **gradient)
+    return make_optimizer(name, **gradient)
+
+
+def _prepare(problem, optimizer, mode) -> float:
+    """Build (compile, or load from the disk cache) the libraries a gradient optimizer needs: the seconds it took."""
+    from workbench.optimize.multiple_shooting import multiple_shooting_model
+    from workbench.optimize.shooting import beat_model, horizon_for
+
+    started = time.perf_counter()
+    if optimizer.name in ("ipopt", "hybrid"):
+        beat_model(problem.simulator, problem.symmetric, horizon_for(problem), mode)
+    elif optimizer.name == "ipopt-ms":
+        multiple_shooting_model(problem.simulator, problem.symmetric, horizon_for(problem), optimizer.segments, mode)
+    else:
+        return 0.0
+    return time.perf_counter() - started
+
+
+def run_optimizers(
+    problem,
+    optimizers=("anneal", "ipopt"),
+    *,
+    iterations: int = 1000,
+    ipopt_iterations: int = 30,
+    sharpness: float | None = 20.0,
+    passes: int = 2,
+    anneal_iterations: int = 200,
+    seed: int = 0,
+    mode: str = "auto",
+    workers: int = 2,
+    callback=None,
+) -> OptimizerRuns:
+    """Run optimizers of :mod:`workbench.optimize` on one beat, each from the problem's start (§5.2 and beyond).
+
+    Parameters
+    ----------
+    problem : workbench.synthesis.BeatProblem
+        The beat (:func:`workbench.synthesis.first_beat_problem`).
+    optimizers : sequence of str
+        Names of :data:`workbench.optimize.OPTIMIZERS`.
+    iterations : int
+        Annealing's iterations (§5.2: 1000).
+    ipopt_iterations, sharpness, passes : int, float or None, int
+        IPOPT's ``max_iter`` per pass, the :class:`~workbench.objective.Smoothing`
+        of the E it minimizes (None: the exact E) and its passes
+        (:class:`workbench.optimize.Ipopt`); the same for ``"ipopt-ms"`` and
+        the hybrid's polish.
+    anneal_iterations : int
+        The hybrid's annealing before IPOPT.
+    seed : int
+        Annealing's seed: ``SeedSequence([seed, 0])``, the synthesis's for its first beat.
+    mode : {"auto", "compiled", "interpreted"}
+        How the gradient libraries run (:mod:`workbench.compiled`): compiled
+        (about 40 s of gcc per bird the first time, then cached on disk) or
+        CasADi's interpreter (no compiler, several times slower per call).
+    workers : int
+        Annealing's threads (the same result for any number).
+    callback : callable, optional
+        ``callback(name, k, value, best)`` after every evaluation.
+
+    Returns
+    -------
+    OptimizerRuns
+        The libraries are built before each optimizer's clock starts, so the
+        histories time the optimization alone; ``setup_seconds`` says what the
+        build cost.
+    """
+    from workbench.optimize import OPTIMIZERS
+
+    names = tuple(optimizers)
+    unknown = [n for n in names if n not in OPTIMIZERS]
+    if unknown or not names:
+        raise ParameterError("optimizers", list(names), f"one or more of {', '.join(OPTIMIZERS)}")
+    results, setup = {}, {}
+    for name in names:
+        optimizer = _optimizer(name, iterations, ipopt_iterations, sharpness, passes, mode, workers, anneal_iterations)
+        setup[name] = _prepare(problem, optimizer, mode)
+        report = None if callback is None else (lambda k, value, best, _name=name: callback(_name, k, value, best))
+        results[name] = optimizer.optimize(problem, seed=numpy.random.SeedSequence([int(seed), 0]), callback=report)
+    settings = {
+        "iterations": int(iterations),
+        "ipopt_iterations": int(ipopt_iterations),
+        "sharpness": None if sharpness is None else float(sharpness),
+        "passes": int(passes),
+        "anneal_iterations": int(anneal_iterations),
+        "seed": int(seed),
+        "mode": mode,
+        "workers": int(workers),
+    }
+    return OptimizerRuns(
+        problem.bird.name, problem.scenario.name, tuple(problem.names), numpy.array(problem.x_start, dtype=float),
+        numpy.array(problem.lower, dtype=float), numpy.array(problem.upper, dtype=float), results, setup, settings, "run here",
+    )  # fmt: skip
+
+
+def _jsonable(value):
+    if isinstance(value, (numpy.floating, numpy.integer, numpy.bool_)):
+        return value.item()
+    if isinstance(value, numpy.ndarray):
+        return value.tolist()
+    return value
+
+
+def save_runs(runs: OptimizerRuns, path, note: str = "") -> Path:
+    """Write ``runs`` as JSON to ``path`` (every evaluation's E, wall time and kind; annealing's acceptance); returns the path."""
+    out = {
+        "format_version": RUNS_FORMAT,
+        "bird": runs.bird,
+        "scenario": runs.scenario,
+        "names": list(runs.names),
+        "x_start": runs.x_start.tolist(),
+        "lower": runs.lower.tolist(),
+        "upper": runs.upper.tolist(),
+        "setup_seconds": runs.setup_seconds,
+        "settings": runs.settings,
+        "note": note or runs.note,
+        "results": {},
+    }
+    for name, r in runs.results.items():
+        h = r.history
+        out["results"][name] = {
+            "x": numpy.asarray(r.x, dtype=float).tolist(),
+            "value": float(r.value),
+            "terms": numpy.asarray(r.terms, dtype=float).tolist(),
+            "value_start": float(r.value_start),
+            "evaluations": int(r.evaluations),
+            "status": r.status,
+            "message": r.message,
+            "extras": {k: _jsonable(v) for k, v in r.extras.items() if isinstance(_jsonable(v), (int, float, str, bool, type(None)))},
+            "history": {
+                "values": numpy.asarray(h.values, dtype=float).tolist(),
+                "wall_times": numpy.asarray(h.wall_times, dtype=float).tolist(),
+                "kinds": [str(k) for k in h.kinds],
+                "extras": {k: numpy.asarray(h.extras[k]).tolist() for k in _KEPT_EXTRAS if k in h.extras},
+            },
+        }
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=None, allow_nan=True))
+    return path
+
+
+def load_runs(path) -> OptimizerRuns:
+    """The :class:`OptimizerRuns` that :func:`save_runs` wrote (raises ParameterError naming the file on another format)."""
+    from workbench.optimize.base import OptimizerHistory, OptimizerResult
+
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as e:
+        raise ParameterError("path", str(path), f"a JSON file written by save_runs ({e})") from None
+    if not isinstance(data, dict) or data.get("format_version") != RUNS_FORMAT:
+        raise ParameterError(f"{path}: format_version", data.get("format_version") if isinstance(data, dict) else None, f"{RUNS_FORMAT} (save_runs)")
+    results = {}
+    for name, r in data["results"].items():
+        h = r["history"]
+        extras = {k: numpy.asarray(v, dtype=bool if k == "accepted" else float) for k, v in h.get("extras", {}).items()}
+        history = OptimizerHistory(numpy.asarray(h["values"], dtype=float), numpy.asarray(h["wall_times"], dtype=float), numpy.asarray(h["kinds"], dtype=str), extras)
+        results[name] = OptimizerResult(
+            name, numpy.asarray(r["x"], dtype=float), float(r["value"]), numpy.asarray(r["terms"], dtype=float), float(r["value_start"]),
+            history, int(r["evaluations"]), r["status"], r.get("message", ""), r.get("extras", {}),
+        )  # fmt: skip
+    return OptimizerRuns(
+        data["bird"], data["scenario"], tuple(data["names"]), numpy.asarray(data["x_start"], dtype=float), numpy.asarray(data["lower"], dtype=float),
+        numpy.asarray(data["upper"], dtype=float), results, dict(data["setup_seconds"]), dict(data["settings"]), data.get("note", ""),
+    )  # fmt: skip
+
+
 def runs_table(runs: OptimizerRuns):
     """One row per optimizer: its exact E, the wall time, the evaluations, where u_T ended (a pandas DataFrame)."""
     import pandas
@@ -1024,7 +1023,7 @@ def runs_table(runs: OptimizerRuns):
             "E of the start": float(r.value_start),
             "wall time (s)": float(h.wall_times[-1]) if len(h) else 0.0,
             "setup (s)": float(runs.setup_seconds.get(name, 0.0)),
-            "evaluations": int(len(h)),
+            "evaluations": len(h),
             "with gradient": int(r.gradient_evaluations),
             "u_T (s)": float(r.x[i_T]),
             "u_T at a bound": runs.at_bound(name) or "no",
@@ -1120,7 +1119,7 @@ def plot_optimizer_traces(runs: OptimizerRuns, shipped: OptimizerRuns | None = N
     import matplotlib.pyplot as plt
 
     if axes is None:
-        fig, axes = plt.subplots(1, 2, figsize=(13.0, 4.4), layout="constrained", sharey=True)
+        axes = plt.subplots(1, 2, figsize=(13.0, 4.4), layout="constrained", sharey=True)[1]
     panel = _TracesPanel(*axes)
     if shipped is not None:
         panel.draw(shipped, faded=True)
