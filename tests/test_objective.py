@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import types
 
 import numpy as np
 import pytest
@@ -85,6 +86,22 @@ def test_upstroke_torque_term_known():
     assert obj.upstroke_torque_term(t, tau * (~up)[:, None], up, mass, alpha) == 0.0
 
 
+@pytest.mark.parametrize("alpha", [0.3, 0.7])
+def test_upstroke_torque_term_normalised_by_u_alpha_dt_as_printed(alpha):
+    """§5.1 divides the upstroke integral by u_α Δt (NOTES.md §5.1: kept as printed), not by (1 - u_α) Δt."""
+    t = np.linspace(0.0, 2.0, 11)  # 10 steps of 0.2 s, Δt = 2 s
+    tau = np.column_stack([np.full(10, 2.0), np.linspace(0.0, 1.0, 10)])
+    up = np.arange(10) >= 6  # the last 4 steps, 0.8 s
+    mass = 3.0
+    sq = tau**2 * up[:, None]
+    integral = (sq * 0.2).sum(axis=0)  # [4 * 0.8, sum of the squares of the last four ramp values * 0.2]
+    np.testing.assert_allclose(integral[0], 3.2)
+    want = np.sum(0.1 / (alpha * 2.0) * integral + 0.9 * sq.max(axis=0)) / mass**2
+    assert obj.upstroke_torque_term(t, tau, up, mass, alpha) == pytest.approx(want, rel=1e-12)
+    assert obj.upstroke_torque_term(t, tau, up, mass, alpha, gamma=1.0) == pytest.approx(np.sum(integral) / (alpha * 2.0) / mass**2, rel=1e-12)
+    assert obj.upstroke_torque_term(t, tau, up, mass, alpha, gamma=0.0) == pytest.approx(np.sum(sq.max(axis=0)) / mass**2, rel=1e-12)
+
+
 def test_feather_term_time_average():
     t = np.linspace(0.0, 1.0, 11)
     assert obj.feather_term(t, np.full(10, 9.0)) == pytest.approx(9.0)
@@ -142,26 +159,105 @@ def eagle_rollout():
     return bird, beat, traj, path
 
 
+def hand_evaluation(traj, path, weights, mass, beat, k0=0, wind_end=(0.0, 0.0, 0.0)):
+    """Every §5.1 term of one window, written out with numpy here (none of workbench.objective's functions).
+
+    ``beat`` starts at t = 0 and is the only one in force; the window starts at sample ``k0``.
+    """
+    t = np.asarray(traj.times)[k0:]
+    pos, vel = traj.position[k0:], traj.velocity[k0:]
+    quat, omega = traj.quaternion[k0:], traj.angular_velocity[k0:]
+    dt, span = np.diff(t), t[-1] - t[0]
+    s1 = path.closest(pos[-1])
+    speeds = np.linalg.norm(vel, axis=1)
+    q_star = desired_orientation(path, s1, speeds[0], speeds[-1], span, wind=np.asarray(wind_end))
+
+    def angle(a, b):  # rotation angle between unit quaternions: 2 acos |<a, b>|
+        a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+        return 2.0 * math.acos(min(1.0, abs(float(a @ b))))
+
+    E_p = float(np.sum((pos[-1] - path.point(s1)) ** 2))
+    E_v = float(np.sum((vel[-1] - path.velocity(s1)) ** 2))
+    E_r = angle(quat[-1], q_star) ** 2
+    dpsi = angle(quat[0], q_star)
+    w = np.linalg.norm(omega, axis=1)
+    E_w = max(0.5 * np.sum(0.5 * (w[1:] + w[:-1]) * dt) + 0.5 * w.max() * span - dpsi, 0.0) ** 2
+    # υ: the beat starts at mid-upstroke φ = π (1 + u_α); downstroke while φ mod 2π < 2π u_α
+    a = float(beat.alpha)
+    phi = np.mod(math.pi * (1 + a) + 2 * math.pi * t[:-1] / float(beat.duration), 2 * math.pi)
+    up = phi >= 2 * math.pi * a
+    twist = [TREE_DOFS.index("forearm_twist_left"), TREE_DOFS.index("forearm_twist_right")]
+    tau_sq = np.asarray(traj.joint_torques)[k0:, twist] ** 2 * up[:, None]
+    E_u = float(np.sum(0.1 / (a * span) * (tau_sq * dt[:, None]).sum(axis=0) + 0.9 * tau_sq.max(axis=0))) / mass**2
+    E_f = float(np.sum(np.asarray(traj.feather_backward_sq)[k0:] * dt) / span)
+    terms = {"E_p": E_p, "E_v": E_v, "E_r": E_r, "E_w": E_w, "E_u": E_u, "E_f": E_f}
+    wv = [weights.w_p, weights.w_v, weights.w_r, weights.w_w, weights.w_u, weights.w_f]
+    total = sum(wk * terms[k] for wk, k in zip(wv, obj.TERMS))
+    return terms, total, dict(s1=s1, q_star=q_star, dpsi=dpsi, point=path.point(s1), velocity=path.velocity(s1))
+
+
+def assert_matches_hand(ev, hand, weights):
+    terms, total, other = hand
+    for k in obj.TERMS:
+        assert getattr(ev.terms, k) == pytest.approx(terms[k], rel=1e-9, abs=1e-12), k
+        assert terms[k] > 0, f"{k} is 0 here: the check would not see a wrong formula"
+    assert ev.total == pytest.approx(total, rel=1e-9)
+    wv = dict(zip(obj.TERMS, [weights.w_p, weights.w_v, weights.w_r, weights.w_w, weights.w_u, weights.w_f]))
+    assert ev.weighted == pytest.approx({k: wv[k] * terms[k] for k in obj.TERMS}, rel=1e-9)
+    assert ev.s_end == pytest.approx(other["s1"], rel=1e-12)
+    assert ev.start_angle == pytest.approx(other["dpsi"], rel=1e-9)
+    np.testing.assert_allclose(ev.desired_orientation, other["q_star"], rtol=1e-12, atol=1e-15)
+    np.testing.assert_allclose(ev.path_point, other["point"], rtol=1e-12)
+    np.testing.assert_allclose(ev.path_velocity, other["velocity"], rtol=1e-12)
+
+
 def test_evaluate_matches_the_terms_by_hand(eagle_rollout):
     bird, beat, traj, path = eagle_rollout
+    assert beat.alpha != 0.5  # E_u's u_α normalisation must show
     ev = obj.evaluate(traj, path, bird.weights, bird.mass, [beat], [0.0])
     end = traj.position[-1]
-    s1 = path.closest(end)
     assert ev.s_end == pytest.approx(end[0])
     assert ev.terms.E_p == pytest.approx(end[1] ** 2 + end[2] ** 2, rel=1e-9)
     assert ev.terms.E_v == pytest.approx(np.sum((traj.velocity[-1] - [11.9, 0.0, 0.0]) ** 2), rel=1e-9)
-    speeds = np.linalg.norm(traj.velocity, axis=1)
-    q_star = desired_orientation(path, s1, speeds[0], speeds[-1], traj.times[-1])
-    assert ev.terms.E_r == pytest.approx(obj.rotation_angle(traj.quaternion[-1], q_star) ** 2, rel=1e-9)
-    twist = [TREE_DOFS.index(d) for d in obj.TWIST_DOFS]
-    up = obj.upstroke_mask(traj.times[:-1], [beat], [0.0])
-    assert ev.terms.E_u == pytest.approx(obj.upstroke_torque_term(traj.times, traj.joint_torques[:, twist], up, bird.mass, beat.alpha))
-    assert ev.terms.E_f == pytest.approx(obj.feather_term(traj.times, traj.feather_backward_sq))
-    w = bird.weights
-    assert ev.total == pytest.approx(
-        w.w_p * ev.terms.E_p + w.w_v * ev.terms.E_v + w.w_r * ev.terms.E_r + w.w_w * ev.terms.E_w + w.w_u * ev.terms.E_u + w.w_f * ev.terms.E_f
+    assert_matches_hand(ev, hand_evaluation(traj, path, bird.weights, bird.mass, beat), bird.weights)
+    # a window cut later by t0 is judged from there on
+    k0 = 100
+    ev = obj.evaluate(traj, path, bird.weights, bird.mass, [beat], [0.0], t0=traj.times[k0])
+    assert_matches_hand(ev, hand_evaluation(traj, path, bird.weights, bird.mass, beat, k0=k0), bird.weights)
+
+
+def made_up_trajectory(seed=3, n=40, duration=0.3):
+    """A Trajectory stand-in with every field evaluate reads: smooth, turning, in a wind."""
+    rng = np.random.default_rng(seed)
+    t = np.linspace(0.0, duration, n + 1)
+    position = np.column_stack([10.0 * t, 0.3 * np.sin(7 * t), -0.5 * t**2]) + [0.0, 0.2, 0.1]
+    velocity = np.column_stack([10.0 + 3 * t, 2.1 * np.cos(7 * t), -t])
+    yaw, pitch = 0.2 + 0.8 * t, -0.1 + 0.5 * t
+    quaternion = np.column_stack([np.zeros_like(t), np.sin(pitch / 2), np.sin(yaw / 2), np.cos(yaw / 2) + np.cos(pitch / 2)])
+    quaternion /= np.linalg.norm(quaternion, axis=1)[:, None]
+    omega = np.column_stack([3 * np.sin(9 * t), 10 * np.cos(5 * t), 6.0 + t])
+    return types.SimpleNamespace(
+        times=t,
+        position=position,
+        velocity=velocity,
+        quaternion=quaternion,
+        angular_velocity=omega,
+        joint_torques=rng.normal(size=(n, len(TREE_DOFS))),
+        feather_backward_sq=rng.uniform(0.0, 4.0, n),
+        wind=np.column_stack([1.0 + t[:-1], -2.0 + 0 * t[:-1], 0.5 - 2 * t[:-1]]),
     )
-    assert all(np.isfinite(ev.terms.as_array())) and all(v >= 0 for v in ev.terms.as_array())
+
+
+def test_evaluate_on_a_made_up_trajectory_every_term_by_hand():
+    """u_α = 0.3, a wind, a curved path, a window cut by t0: each term and the total against hand values."""
+    bird = load_bird("eagle")
+    traj = made_up_trajectory()
+    path = FlightPath(np.array([[0.0, 0.0, 0.0], [2.0, 0.5, 0.0], [6.0, 0.0, -0.2]]), np.array([10.0, 11.0, 12.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    for k0 in (0, 7):
+        t0 = None if k0 == 0 else traj.times[k0]
+        ev = obj.evaluate(traj, path, bird.weights, 0.7, [beat], [0.0], t0=t0)
+        assert_matches_hand(ev, hand_evaluation(traj, path, bird.weights, 0.7, beat, k0=k0, wind_end=traj.wind[-1]), bird.weights)
 
 
 def test_torques_and_feather_speeds_recorded_match_the_numpy_reference(eagle_rollout):
@@ -202,3 +298,188 @@ def test_backward_speed_is_the_shaft_component_of_the_tip_segment_motion():
     # a tail wind (+x, air overtaking the bird): the tail moves backward through the air along its shafts
     b = f.backward_speeds(x[:21], x[21:41], x[41], x[42:], np.array([5.0, 0.0, 0.0]))
     assert np.all(b[tail] > 3.0) and np.all(b[tail] <= 5.0 + 1e-12)
+
+
+# --- what mutation testing showed unchecked (benchmarks/mutation.py) ---------------------
+
+
+def random_quaternions(n, seed):
+    q = np.random.default_rng(seed).normal(size=(n, 4))
+    return q / np.linalg.norm(q, axis=1)[:, None]
+
+
+def test_rotation_angle_of_general_rotations_and_batches():
+    a, b = random_quaternions(5, 1), random_quaternions(5, 2)
+    want = [2 * math.acos(min(1.0, abs(float(x @ y)))) for x, y in zip(a, b)]
+    np.testing.assert_allclose(obj.rotation_angle(a, b), want, rtol=1e-9)  # (5, 4) in, (5,) out
+    np.testing.assert_allclose(obj.rotation_angle(3.0 * a, 0.2 * b), want, rtol=1e-9)  # normalised inside
+    assert obj.rotation_angle(a[0], b[0]) == pytest.approx(want[0], rel=1e-9)
+    with pytest.raises(ParameterError, match="quaternion"):
+        obj.rotation_angle([0, 0, 0, 1], [0, 0, 0, 0])
+
+
+ZERO3 = [0.0, 0.0, 0.0]
+T11 = np.linspace(0.0, 1.0, 11)
+
+
+@pytest.mark.parametrize(
+    "call, name",
+    [
+        (lambda: obj.rotation_angle([0, 0, 1], [0, 0, 0, 1]), "qa.shape"),
+        (lambda: obj.rotation_angle([0, 0, 0, 1], [0, 0, 1]), "qb.shape"),
+        (lambda: obj.rotation_angle([0, 0, np.inf, 1], [0, 0, 0, 1]), "qa"),
+        (lambda: obj.position_term([1.0, 2.0], ZERO3), "position_end.shape"),
+        (lambda: obj.position_term(ZERO3, [1.0, 2.0]), "path_point.shape"),
+        (lambda: obj.position_term(ZERO3, [np.nan, 0, 0]), "path_point"),
+        (lambda: obj.velocity_term([1.0, 2.0], ZERO3), "velocity_end.shape"),
+        (lambda: obj.velocity_term(ZERO3, [1.0, 2.0]), "path_velocity.shape"),
+        (lambda: obj.velocity_term([np.nan, 0, 0], ZERO3), "velocity_end"),
+        (lambda: obj.velocity_term(ZERO3, [np.nan, 0, 0]), "path_velocity"),
+        (lambda: obj.angular_velocity_term(T11, np.zeros((11, 2)), 0.0), "angular_velocity.shape"),
+        (lambda: obj.angular_velocity_term(T11, np.full((11, 3), np.nan), 0.0), "angular_velocity"),
+        (lambda: obj.angular_velocity_term([0.0, np.nan], np.zeros((2, 3)), 0.0), "times"),
+        (lambda: obj.upstroke_torque_term(T11, np.full((10, 2), np.inf), np.ones(10, bool), 1.0, 0.5), "torques"),
+        (lambda: obj.upstroke_torque_term(T11, np.zeros((9, 2)), np.ones(10, bool), 1.0, 0.5), "torques.shape"),
+        (lambda: obj.upstroke_torque_term(T11, np.zeros((10, 2)), np.ones(9, bool), 1.0, 0.5), "torques.shape"),
+        (lambda: obj.feather_term(T11, np.full(10, np.nan)), "backward_sq"),
+        (lambda: obj.feather_term(T11, np.zeros(9)), "backward_sq.shape"),
+    ],
+)
+def test_each_bad_argument_is_named(call, name):
+    with pytest.raises(ParameterError) as info:
+        call()
+    assert info.value.parameter == name
+
+
+def test_argument_boundaries():
+    up = np.ones(1, bool)
+    # two times are enough; a repeated time is not
+    assert obj.feather_term([0.0, 0.5], [2.0]) == 2.0
+    with pytest.raises(ParameterError, match="times"):
+        obj.feather_term([0.0, 0.5, 0.5], [1.0, 1.0])
+    with pytest.raises(ParameterError, match="times"):
+        obj.feather_term([0.0], [])
+    # a light bird, any downstroke fraction strictly inside (0, 1), gamma anywhere in [0, 1]
+    assert obj.upstroke_torque_term([0.0, 1.0], [[1.0, 1.0]], up, 0.5, 0.5, gamma=0.0) == pytest.approx(2.0 / 0.25)
+    for alpha in (0.0, 1.0, 1.5):
+        with pytest.raises(ParameterError, match="alpha"):
+            obj.upstroke_torque_term([0.0, 1.0], [[1.0, 1.0]], up, 1.0, alpha)
+    with pytest.raises(ParameterError, match="gamma"):
+        obj.upstroke_torque_term([0.0, 1.0], [[1.0, 1.0]], up, 1.0, 0.5, gamma=-0.1)
+    # one DOF given as a plain vector: a column of torques
+    assert obj.upstroke_torque_term([0.0, 1.0, 2.0], [3.0, 1.0], [False, True], 1.0, 0.5) == pytest.approx(0.1 / 1.0 * 1.0 + 0.9 * 1.0)
+
+
+def test_terms_over_a_window_that_does_not_start_at_zero():
+    t = np.linspace(2.0, 3.0, 11)
+    w = np.tile([0.0, 2.0, 0.0], (11, 1))
+    assert obj.angular_velocity_term(t, w, 0.5) == pytest.approx((0.5 * 2.0 + 0.5 * 2.0 * 1.0 - 0.5) ** 2, rel=1e-12)
+    assert obj.feather_term(t, np.full(10, 3.0)) == pytest.approx(3.0, rel=1e-12)
+    up = np.arange(10) >= 5
+    want = 2 * (0.1 / (0.4 * 1.0) * 4.0 * 0.5 + 0.9 * 4.0)
+    assert obj.upstroke_torque_term(t, np.full((10, 2), 2.0), up, 1.0, 0.4) == pytest.approx(want, rel=1e-12)
+
+
+def test_upstroke_mask_follows_each_beat_in_force():
+    """Two beats (different u_α and durations), the second starting at 1.25 s: υ from each beat's own phase."""
+    b1, b2 = WingbeatParams(alpha=0.5, duration=1.0), WingbeatParams(alpha=0.7, duration=0.4)
+    starts = [0.0, 1.25]
+    t = np.array([0.0, 0.2, 0.25, 0.5, 0.75, 0.9, 1.0, 1.2, 1.25, 1.3, 1.4, 1.5, 1.6])
+    up = obj.upstroke_mask(t, [b1, b2], starts)
+
+    def hand(tk):
+        beat, start = (b1, 0.0) if tk < 1.25 else (b2, 1.25)  # a beat is in force from its start on
+        phi = (math.pi * (1 + beat.alpha) + 2 * math.pi * (tk - start) / beat.duration) % (2 * math.pi)
+        return phi >= 2 * math.pi * beat.alpha - 1e-9  # the upstroke starts at φ = 2π u_α (inclusive)
+
+    np.testing.assert_array_equal(up, [hand(tk) for tk in t])
+    assert up[0] and not up[2] and up[4] and up[8]  # at 1.25 s b2 starts mid-upstroke (b1 would be at the start of its downstroke)
+    # before the first start the first beat is extended backward
+    assert obj.upstroke_mask([-0.1], [b1, b2], starts)[0] == hand(-0.1) == True  # noqa: E712
+    # a column of times is read as a vector
+    np.testing.assert_array_equal(obj.upstroke_mask(t[:, None], [b1, b2], np.array(starts)[:, None]), up)
+    with pytest.raises(ParameterError, match="starts"):
+        obj.upstroke_mask(t, [b1, b2], [0.0])
+    with pytest.raises(ParameterError, match="starts"):
+        obj.upstroke_mask(t, [], [])
+
+
+def test_terms_read_columns_as_vectors_and_allow_no_torque_dofs():
+    t = np.linspace(0.0, 1.0, 11)
+    b = np.linspace(0.0, 2.0, 10)
+    assert obj.feather_term(t[:, None], b[:, None]) == pytest.approx(obj.feather_term(t, b), rel=1e-15)
+    up = np.arange(10) >= 4
+    tau = np.linspace(-1.0, 1.0, 20).reshape(10, 2)
+    want = obj.upstroke_torque_term(t, tau, up, 2.0, 0.6)
+    assert obj.upstroke_torque_term(t[:, None], tau, up[:, None], 2.0, 0.6) == pytest.approx(want, rel=1e-15)
+    assert obj.upstroke_torque_term(t, np.zeros((10, 0)), up, 2.0, 0.6) == 0.0
+
+
+def test_terms_as_a_dict_and_every_form_of_weights():
+    terms = obj.ObjectiveTerms(1.0, 2.0, 3.0, 4.0, 5.0, 6.0)
+    assert terms.as_dict() == {"E_p": 1.0, "E_v": 2.0, "E_r": 3.0, "E_w": 4.0, "E_u": 5.0, "E_f": 6.0}
+    w = [1000.0, 10.0, 300.0, 2.0, 1.0, 100.0]
+    want = 1000 + 20 + 900 + 8 + 5 + 600
+    assert obj.weighted_sum(terms, w) == want  # six numbers
+    assert obj.weighted_sum(terms, np.array(w)[None, :]) == want
+    assert obj.weighted_sum(terms, load_bird("eagle").weights) == want  # ObjectiveWeights
+    assert obj.weighted_sum(terms, [0.0, 0.5, 0.0, 0.0, 0.0, 0.0]) == 1.0  # zero and fractional weights are fine
+    for bad in ([1.0] * 5, [1.0] * 7, [1.0, 1.0, 1.0, 1.0, 1.0, -1.0], [1.0, 1.0, np.inf, 1.0, 1.0, 1.0]):
+        with pytest.raises(ParameterError, match="weights"):
+            obj.weighted_sum(terms, bad)
+
+
+def test_evaluate_rejects_what_it_cannot_judge():
+    bird = load_bird("eagle")
+    traj = made_up_trajectory()
+    path = FlightPath(np.array([[0.0, 0.0, 0.0], [6.0, 0.0, 0.0]]), np.array([10.0, 10.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    args = (path, bird.weights, 1.0)
+    # the last two samples still make a window; the last one alone does not
+    ev = obj.evaluate(traj, *args, [beat], [0.0], t0=traj.times[-2])
+    assert ev.terms.E_f == pytest.approx(traj.feather_backward_sq[-1])
+    with pytest.raises(ParameterError, match="t0"):
+        obj.evaluate(traj, *args, [beat], [0.0], t0=traj.times[-1])
+    for missing in ("joint_torques", "feather_backward_sq"):
+        broken = types.SimpleNamespace(**{**vars(traj), missing: None})
+        with pytest.raises(ParameterError, match="trajectory"):
+            obj.evaluate(broken, *args, [beat], [0.0])
+    for beats in ([], [beat.to_vector()]):
+        with pytest.raises(ParameterError, match="beats"):
+            obj.evaluate(traj, *args, beats, [0.0])
+    # no wind recorded: still air
+    calm = types.SimpleNamespace(**{**vars(traj), "wind": None})
+    assert obj.evaluate(calm, *args, [beat], [0.0]).desired_orientation == pytest.approx(
+        desired_orientation(path, path.closest(traj.position[-1]), *np.linalg.norm(traj.velocity[[0, -1]], axis=1), traj.times[-1])
+    )
+
+
+def test_evaluate_searches_s1_near_the_hint():
+    """A path that comes back near itself: with s_hint and window the end is matched on the leg the bird is on."""
+    bird = load_bird("eagle")
+    traj = made_up_trajectory()
+    end = traj.position[-1]
+    # out along +x to 20 m, then back 0.5 m higher (z): the return leg passes nearer the end point
+    pts = np.array([[0.0, 0.0, end[2] - 0.6], [20.0, 0.0, end[2] - 0.6], [21.0, 0.0, end[2] - 0.3], [0.0, 0.0, end[2] - 0.1]])
+    path = FlightPath(pts, np.full(4, 10.0))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    free = obj.evaluate(traj, path, bird.weights, 1.0, [beat], [0.0])
+    near = obj.evaluate(traj, path, bird.weights, 1.0, [beat], [0.0], s_hint=end[0], window=3.0)
+    assert free.s_end > 25.0 and abs(near.s_end - end[0]) < 1.0
+    assert near.s_end == pytest.approx(path.closest(end, s_hint=end[0], window=3.0))
+
+
+def test_evaluate_passes_the_previous_facing_on_a_vertical_path():
+    bird = load_bird("eagle")
+    traj = types.SimpleNamespace(**{**vars(made_up_trajectory()), "wind": None})  # calm: the airspeed is vertical too
+    end = traj.position[-1]
+    path = FlightPath(np.array([end - [0.0, 0.0, 5.0], end + [0.0, 0.0, 5.0]]), np.array([10.0, 10.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    got = {}
+    for forward in ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)):
+        ev = obj.evaluate(traj, path, bird.weights, 1.0, [beat], [0.0], previous_forward=np.array(forward))
+        speeds = np.linalg.norm(traj.velocity[[0, -1]], axis=1)
+        want = desired_orientation(path, ev.s_end, *speeds, traj.times[-1], previous_forward=np.array(forward))
+        np.testing.assert_allclose(ev.desired_orientation, want, rtol=1e-12, atol=1e-15)
+        got[forward] = ev.desired_orientation
+    assert obj.rotation_angle(*got.values()) > 0.5  # the facing kept differs
