@@ -2,13 +2,16 @@
 
 Most tests use the eagle with a 15 ms step (numpy mode: nothing is compiled
 for the simulator itself) and 24 steps per beat in 2 intervals of 12: the
-trim's compiled interval is then one library (built once, ~1-2 min of gcc on
-a cold cache, then cached). That step is 15 times the bird's Table 2 step:
-these tests check the machinery (the discrete step, its derivatives, the
-constraints), not the physics of a trim beat (benchmarks/trim_beats.py).
+trim's compiled interval is then one pair of libraries (built once, 1-3 min
+of gcc on a cold cache, then cached). Its steps are several times the
+bird's Table 2 step: these tests check the machinery (the discrete step, its
+derivatives, the constraints), not the physics of a trim beat
+(benchmarks/trim_beats.py). The tests marked slow share one IPOPT solve
+(about 40 iterations: 30-80 s, with the machine's load).
 """
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -27,7 +30,7 @@ from workbench.simulate import build
 from workbench.state import StateLayout
 from workbench.wingbeat import WingbeatParams
 
-FLIGHTS = __import__("pathlib").Path(__file__).resolve().parents[1] / "lessons" / "data" / "flights"
+FLIGHTS = Path(__file__).resolve().parents[1] / "lessons" / "data" / "flights"
 STEPS, KNOTS = 24, 2
 NAMES = WingbeatParams.names(symmetric=True)
 #: The trim test's free parameters (dihedral, duration, tail bend: lift, thrust, pitch); the rest held.
@@ -194,6 +197,27 @@ def test_a_trim_beat_compares_with_the_annealed_cruise_beat(solved):
     # The annealed beat's E as the first beat of eagle-cruise: what the synthesis judged beat 0 by, for beat 0.
     c0 = compare_with_annealed(solved, flight, beat=0)
     assert c0["annealed"]["first_beat"]["E"] == pytest.approx(flight.summary["per_beat"][0]["E"], rel=1e-9)
+
+
+@pytest.mark.slow
+def test_a_trim_beat_warm_starts_the_same_problem_at_its_solution(solved, coarse):
+    fixed = [n for n in NAMES if n not in FREE and n != "u7"]
+    again = trim_beat(coarse, steps=STEPS, knots=KNOTS, start=solved, fixed=fixed, tol=1e-4, evaluate=False)
+    assert again.success and again.iterations <= 5, (again.status, again.iterations)
+    np.testing.assert_allclose(again.beat.to_vector(symmetric=True), solved.beat.to_vector(symmetric=True), rtol=0, atol=1e-4)
+
+
+def test_the_work_objective_and_a_free_speed_run(coarse):
+    """Two IPOPT iterations (not a solve): the work objective is the mean smoothed |τ q̇| (W), the speed what the beat flew."""
+    fixed = [n for n in NAMES if n not in FREE and n != "u7"]
+    r = trim_beat(coarse, "free", "work", steps=STEPS, knots=KNOTS, start=start_vector(coarse), fixed=fixed, max_iter=2, evaluate=False)
+    assert r.objective == "work" and r.iterations == 2 and not r.success
+    # sqrt(P² + ε²) - ε lies within ε below |P| per joint and step: the objective is the absolute power, to 14 ε.
+    eps = periodic._work_smoothing(coarse, coarse.bird.reference.cruise_speed)
+    assert r.power_absolute - 14 * eps <= r.objective_value <= r.power_absolute
+    # A free speed is what the NLP's knots flew: their displacement over the beat.
+    assert r.speed == pytest.approx((r.end_state[0] - r.start_state[0]) / r.duration, rel=1e-12)
+    assert math.isnan(r.E) and math.isnan(r.tethered_lift_to_weight)
 
 
 # --- bad input --------------------------------------------------------------------------------

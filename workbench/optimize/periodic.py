@@ -15,7 +15,10 @@ the joint torques are as small as possible:
 The discrete step is the simulator's own (:meth:`Simulator.casadi_step` with
 ``variable_dt=True``): the beat's ``N`` steps stretch with ``u_T``, so the
 beat is simulated exactly as :meth:`Simulator.simulate` would simulate it
-with ``dt = u_T / N`` (tested).
+with ``dt = u_T / N`` (tested). ``dt`` is kept at most ``max_step`` (1.5)
+times the bird's Table 2 step: given long steps, IPOPT finds "trim beats"
+that fly on integration error, and :attr:`TrimBeat.bird_step_lift_to_weight`
+checks every result at the bird's own step.
 
 Transcription: multiple shooting
 --------------------------------
@@ -25,19 +28,24 @@ rolled out from its knot by the compiled step, and its end must equal the
 next knot (the last one's end: the first knot, shifted). ``knots=1`` is
 single shooting of the whole beat, ``knots=N`` direct transcription (every
 step a defect constraint). A few knots (the default 4) keep the rollouts
-short enough that an unstable trunk mode cannot blow a guess up, and the
-problem small: the cost of the constraint Jacobian does not depend on the
-number of knots (every step's sensitivity to its interval's start is needed
-either way), while IPOPT's linear algebra grows with it.
+short enough that an unstable trunk mode cannot blow a guess up (on a
+coarse eagle test problem, 24 steps in two knots converged in 41 iterations;
+12 steps in one knot, from the same start, had not in 300), and the
+problem small: the cost of the constraint
+Jacobian does not depend on the number of knots (every step's sensitivity
+to its interval's start is needed either way), while IPOPT's linear algebra
+grows with it.
 
 Derivatives: each interval's Jacobian (with respect to its knot, the beat and
-its timing) comes from CasADi's forward mode, one direction at a time
-(``fwd1`` of the interval, mapped over the directions in C), compiled with
-gcc and cached (:func:`workbench.compiled.compile_function`); it is the
-interval's ``custom_jacobian``, so IPOPT's constraint Jacobian evaluates each
-interval's sensitivities exactly once per iteration. The Hessian is IPOPT's
-limited-memory (L-BFGS) approximation: second derivatives of a whole beat of
-the feathered bird would cost far more than they save.
+its timing) comes from CasADi's forward mode, :data:`DIRECTIONS` directions
+per sweep and the sweeps a loop in C, compiled with gcc and cached
+(:func:`workbench.compiled.compile_function`). It is the interval's
+``custom_jacobian``, memoized, so at each iterate IPOPT's constraint
+Jacobian and objective gradient share one evaluation per interval. The
+Hessian is IPOPT's limited-memory (L-BFGS) approximation: second derivatives
+of a whole beat of the feathered bird would cost far more than they save.
+A Gauss-Newton Hessian of the torque objective (which leaves out the
+dynamics' curvature) was tried and needed more iterations than L-BFGS.
 
 The state: the symmetric half
 -----------------------------
@@ -125,9 +133,8 @@ FORWARD_SPEED_RANGE = (0.2, 3.0)
 WORK_SMOOTHING = 1e-3
 
 #: Forward-mode directions per sweep of an interval's Jacobian. Each sweep re-evaluates the nominal
-#: step, so more directions per sweep cost less per direction (measured on the eagle, 10 steps, 148
-#: directions: 1 per sweep 0.56-0.87 s, 4: 0.43 s, 8: 0.26-0.29 s) but more C to compile once
-#: (1.8, 3.6, 6.0 MB; gcc 12, 37, 61 s on a loaded machine).
+#: steps, so more directions per sweep cost less per direction (8 ran the eagle's 148 directions 2-3x
+#: faster than 1), but the C to compile (once, cached) grows with them (8: about 6 MB, a minute of gcc).
 DIRECTIONS = 8
 
 
@@ -354,7 +361,7 @@ class TrimBeat:
     objective : str
         ``"torque"`` or ``"work"`` (module docstring).
     objective_value : float
-        Its value at the solution: N² m² or W.
+        Its value over :attr:`trajectory`: N² m² or W.
     steps, knots : int
         Steps per beat (``dt = u_T / steps``) and shooting intervals.
     start_state : ndarray (n_x,)
@@ -829,6 +836,11 @@ def _result(sim, mirror, interval, beat, w, z_knots, steps, knots, objective, sp
     times = (float(beat.duration) / steps) * _numpy.arange(steps + 1)
     traj = Trajectory(times, states, sim.names, outputs[:, _FORCE], _numpy.zeros((steps, 3)), outputs[:, _TORQUES], outputs[:, _TORQUES.stop])
     power = _joint_power(sim, traj)
+    if objective == "torque":
+        value = float((traj.joint_torques**2).sum(axis=1).mean())
+    else:
+        eps = _work_smoothing(sim, float(sim.bird.reference.cruise_speed) if speed is None else speed)
+        value = float((_numpy.sqrt(power**2 + eps**2) - eps).sum(axis=1).mean())
 
     scenario = scenario or f"{sim.bird.name}-cruise"
     E, terms, tethered, bird_lift, drift = math.nan, _numpy.full(6, math.nan), math.nan, math.nan, math.nan
@@ -847,7 +859,7 @@ def _result(sim, mirror, interval, beat, w, z_knots, steps, knots, objective, sp
         beat=beat,
         speed=mean_speed,
         objective=objective,
-        objective_value=_objective_value(interval, z_knots, w, steps, knots, OBJECTIVES.index(objective)),
+        objective_value=value,
         steps=steps,
         knots=knots,
         start_state=start_state,
