@@ -168,7 +168,8 @@ def test_composite_app_puts_the_new_dofs_limits_on_the_slider():
 
 
 def test_composite_app_loads_a_birds_limits_and_duration():
-    birds = pytest.importorskip("workbench.birds")
+    from workbench import birds
+
     name = birds.available_birds()[-1]
     bird = birds.load_bird(name)
     app = viz.explore_composite_functions()
@@ -222,11 +223,11 @@ def test_blitting_apps_show_the_full_figure(make, capsys):
     first = next(iter(app.controls.values()))
     for _ in range(3):
         first.value = first.value + 0.01  # small moves: the cached axes are reused
-    key = app._background_key
+    full_draws = app.blitter.full_draws
     first.value = first.value + 0.01
-    assert app._background_key == key and app._moving, "the fast path"
+    assert app.blitter.full_draws == full_draws and app.moving, "the fast path"
     blit = np.asarray(Image.open(io.BytesIO(app.png)).convert("RGBA"), dtype=int)
-    for artist in app._moving:
+    for artist in app.moving:
         artist.set_animated(False)
     buffer = io.BytesIO()
     app.figure.savefig(buffer, format="png")

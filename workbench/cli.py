@@ -1,26 +1,44 @@
-"""Command line: ``workbench fly`` synthesizes a flight along a path, ``workbench simulate`` flies a bird's
-default wingbeats, ``workbench figures`` draws the paper's building blocks.
+"""The workbench's command line: fly synthesizes a flight along a path, simulate flies a bird's
+default wingbeats, figures draws the paper's building blocks. (Plain text: it is the help.)
 
-``workbench fly eagle --path eagle-cruise --out results/eagle/eagle-cruise``
-synthesizes the flight (§6): each wingbeat is annealed (§5.2) against the
-objective (§5.1) along the scenario's path, committed, and the next one
+  workbench fly eagle --path eagle-cruise --out results/eagle/eagle-cruise
+
+synthesizes the flight (section 6): each wingbeat is annealed (5.2) against
+the objective (5.1) along the scenario's path, committed, and the next one
 follows, until the bird reaches the path's end. A checkpoint is written after
-every wingbeat; ``--resume`` continues an interrupted run (even one killed
-with ``kill -9``) to the same result. It writes ``flight.npz`` and
-``summary.json`` (:mod:`workbench.synthesis`), summary plots (path against
-flight, speed, the objective per beat, the annealing of one beat) and an
-animation with wing-tip trails (MP4, GIF).
+every wingbeat; --resume continues an interrupted run (even one killed with
+kill -9) to the same result. It writes flight.npz and summary.json
+(workbench.synthesis), summary plots (path against flight, speed, the
+objective per beat, the annealing of the first beat) and an animation with
+the desired path and the wing-tip trails (MP4, GIF).
 
-``workbench simulate --bird eagle --beats 6 --out results/eagle/flight``
-forward-simulates the bird's default wingbeat (Table 1) repeated ``--beats``
-times from cruise (§3, §4) and writes the trajectory (``.npz``), a
-``summary.json``, plots of the trunk's path and motion and of the joints
-against their PD targets, an animation with wing-tip trails (MP4 and a small
-GIF, Figure 9) and a still of the bird.
+  workbench simulate eagle --beats 6 --out results/eagle/flight
 
-``workbench figures --bird eagle --out results/eagle`` renders Figure 5
-(composite functions, phase transform), the bird's default wingbeat as PD
-targets, Figure 6 (blending two beats) and Figure 8 (lift and drag).
+forward-simulates the bird's default wingbeat (Table 1) repeated --beats
+times from cruise (sections 3, 4) and writes the trajectory (.npz), a
+summary.json, plots of the trunk's path and motion and of the joints against
+their PD targets, an animation with wing-tip trails (MP4 and a small GIF,
+Figure 9) and a still of the bird.
+
+  workbench figures eagle --out results/eagle
+
+renders Figure 5 (composite functions, phase transform), the bird's default
+wingbeat as PD targets, Figure 6 (blending two beats) and Figure 8 (lift and
+drag).
+
+  workbench new-bird gull --mass 0.28 --span 0.963 --wing-area 0.0986 --out gull.toml
+  workbench new-path gull.toml --kind cruise --out gull-cruise.toml
+
+write a complete bird file from a handful of numbers (every other number
+scaled from the shipped birds or published regressions, each with its
+source; workbench.birdgen) and the bird's scenario files (cruise, takeoff,
+turn-left, turn-right, descent, landing, full; workbench.pathgen).
+
+Every command takes the bird as BIRD or as --bird (fly: default the bird the
+scenario is made for; simulate, figures: default eagle). fly and simulate
+refuse to write into a folder that holds a previous run (summary.json or
+checkpoint.npz) unless told: --resume (fly) continues it, --force starts
+afresh over it.
 
 Exit codes: 0 done; 2 bad input (a bird file, an option), with a one-line
 message; 3 the simulation diverged: the message names the DOF and the time,
@@ -100,24 +118,24 @@ def _say(message: str) -> None:
 
 def _partial_trajectory(sim, error: SimulationDiverged, times):
     """The good part of a diverged rollout as a Trajectory; its aerodynamic force was not kept (NaN)."""
-    import numpy as np
+    import numpy
 
     from workbench.simulate import Trajectory
 
     states = error.trajectory
     n = len(states)
-    return Trajectory(times[:n], states, sim.names, np.full((max(n - 1, 0), 3), np.nan))
+    return Trajectory(times[:n], states, sim.names, numpy.full((max(n - 1, 0), 3), numpy.nan))
 
 
 def _mid_downstroke(beat, limits, dt):
     """Time (s) in the first beat where the left wing's dihedral target falls fastest: the middle of the downstroke."""
-    import numpy as np
+    import numpy
 
     from workbench.wingbeat import CONTROLLED_DOFS, targets
 
-    t = np.arange(0.0, float(beat.duration), dt)
-    rate = np.asarray(targets(beat, t, limits).qdot)[CONTROLLED_DOFS.index("shoulder_dihedral_left")]
-    return float(t[int(np.argmin(np.broadcast_to(rate, t.shape)))])
+    t = numpy.arange(0.0, float(beat.duration), dt)
+    rate = numpy.asarray(targets(beat, t, limits).qdot)[CONTROLLED_DOFS.index("shoulder_dihedral_left")]
+    return float(t[int(numpy.argmin(numpy.broadcast_to(rate, t.shape)))])
 
 
 def flight_summary(sim, trajectory, beat, beats, timings, diverged=None) -> dict:
@@ -126,14 +144,14 @@ def flight_summary(sim, trajectory, beat, beats, timings, diverged=None) -> dict
     ``mean_aero_force_over_weight`` is the time-averaged total aerodynamic force
     (world) over the bird's weight: level flight needs about (0, 0, 1) on average.
     """
-    import numpy as np
+    import numpy
 
     p = trajectory.position
-    weight = float(sim.skeleton.total_mass * np.linalg.norm(sim.gravity))
+    weight = float(sim.skeleton.total_mass * numpy.linalg.norm(sim.gravity))
     force = trajectory.aero_force
-    mean_force = force.mean(axis=0) if len(force) and np.all(np.isfinite(force)) else None
-    speed = np.linalg.norm(trajectory.velocity, axis=1)
-    pitch_up = -np.degrees(trajectory.euler[:, 1])
+    mean_force = force.mean(axis=0) if len(force) and numpy.all(numpy.isfinite(force)) else None
+    speed = numpy.linalg.norm(trajectory.velocity, axis=1)
+    pitch_up = -numpy.degrees(trajectory.euler[:, 1])
     return {
         "format_version": FLIGHT_FORMAT_VERSION,
         "bird": sim.bird.name,
@@ -153,18 +171,26 @@ def flight_summary(sim, trajectory, beat, beats, timings, diverged=None) -> dict
         "final_speed_m_s": float(speed[-1]),
         "mean_aero_force_n": None if mean_force is None else mean_force.tolist(),
         "mean_aero_force_over_weight": None if mean_force is None else (mean_force / weight).tolist(),
-        "distance_flown_m": float(np.linalg.norm(p[-1, :2] - p[0, :2])),
+        "distance_flown_m": float(numpy.linalg.norm(p[-1, :2] - p[0, :2])),
         "altitude_change_m": float(p[-1, 2] - p[0, 2]),
         "pitch_nose_up_deg": {"min": float(pitch_up.min()), "max": float(pitch_up.max()), "final": float(pitch_up[-1])},
         "diverged": diverged,
     }
 
 
-def fly(
-    bird_name: str, beats: int, out_dir: Path, mode: str = "auto", dt: float | None = None, slowdown: float = 4.0, plain_pd: bool = False
+def simulate_default_beats(
+    bird_name: str,
+    beats: int,
+    out_dir: Path,
+    mode: str = "auto",
+    dt: float | None = None,
+    slowdown: float = 4.0,
+    plain_pd: bool = False,
+    force: bool = False,
 ) -> tuple[list[Path], bool]:
-    """Fly ``beats`` default wingbeats of a bird from cruise and write the results (see the module docstring).
+    """Fly ``beats`` default wingbeats of a bird from cruise and write the results (``workbench simulate``; module docstring).
 
+    ``force``: write into ``out_dir`` even if it holds a previous run.
     Returns the files written and whether the flight went the whole way (False: it diverged).
     """
     from workbench.birds import load_bird
@@ -175,6 +201,9 @@ def fly(
         raise ParameterError("--beats", beats, "a whole number of wingbeats >= 1")
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise ParameterError("--slowdown", slowdown, "a positive factor")
+    if dt is not None and not (math.isfinite(dt) and dt > 0):
+        raise ParameterError("--dt", dt, "a positive time step (s)")
+    _check_out(out_dir, resume=False, force=force, can_resume=False)
     bird = load_bird(bird_name)
     beat = bird.default_wingbeat()
     timings: dict[str, float] = {}
@@ -210,20 +239,43 @@ def fly(
     return written, diverged is None
 
 
+def _build_simulator(bird, **options):
+    """``simulate.build`` with a line before and one after that says what the build cost (and whether gcc ran)."""
+    from workbench.simulate import build
+
+    _say(f"building the {bird.name} simulator (mode {options.get('mode', 'auto')})")
+    start = time.perf_counter()
+    sim = build(bird, **options)
+    _say(_build_note(sim, time.perf_counter() - start))
+    return sim
+
+
+def _build_note(sim, seconds: float) -> str:
+    """What the build did: mention gcc only when the step was compiled now, not when its library came from the cache."""
+    stepper = sim.stepper
+    if stepper is None or stepper.mode != "compiled":
+        return f"built the simulator in {_duration(seconds)} ({sim.mode})"
+    if stepper.cache_hit or stepper.compile_seconds is None:
+        return f"built the simulator in {_duration(seconds)} (compiled step from the cache)"
+    return f"built the simulator in {_duration(seconds)}, {_duration(stepper.compile_seconds)} of it in gcc (cached for later runs)"
+
+
+def _duration(seconds: float) -> str:
+    """A wall time for a person: seconds below a minute, else minutes (``"42.3 s"``, ``"9.1 min"``)."""
+    return f"{seconds:.1f} s" if seconds < 59.95 else f"{seconds / 60:.1f} min"
+
+
 def _rollout(bird, beat, beats, mode, dt, timings, plain_pd=False):
     """Build the simulator and fly the beats from cruise: ``(sim, trajectory, diverged dict or None)``."""
-    import numpy as np
+    import numpy
 
-    from workbench.simulate import build
     from workbench.wingbeat import targets
 
-    note = " (a first compiled run spends 5-10 s in gcc; cached afterwards)" if mode in ("auto", "compiled") else ""
-    _say(f"building the {bird.name} simulator, mode {mode}{note}")
     start = time.perf_counter()
-    options = {} if dt is None else {"dt": dt}
+    options = {"mode": mode} if dt is None else {"mode": mode, "dt": dt}
     if plain_pd:
         options["stable_pd"] = False  # the paper's explicit PD (§3)
-    sim = build(bird, mode=mode, **options)
+    sim = _build_simulator(bird, **options)
     timings["build"] = time.perf_counter() - start
     duration = beats * float(beat.duration)
     steps = int(round(duration / sim.dt))
@@ -234,7 +286,7 @@ def _rollout(bird, beat, beats, mode, dt, timings, plain_pd=False):
     try:
         trajectory = sim.simulate([beat] * beats, x0=x0)
     except SimulationDiverged as error:
-        trajectory = _partial_trajectory(sim, error, sim.dt * np.arange(steps + 1))
+        trajectory = _partial_trajectory(sim, error, sim.dt * numpy.arange(steps + 1))
         diverged = {"time_s": error.time, "step": error.step, "dof": error.name, "value": error.value, "bound": error.bound, "message": str(error)}
         what = f"exceeds {error.bound:g}" if math.isfinite(error.value) else "is not finite"
         others = f" (and {len(error.indices) - 1} other entries)" if len(error.indices) > 1 else ""
@@ -247,10 +299,10 @@ def _rollout(bird, beat, beats, mode, dt, timings, plain_pd=False):
 
 
 def _write_trajectory(path: Path, trajectory, beat) -> Path:
-    import numpy as np
+    import numpy
 
-    np.savez_compressed(
-        path, times=trajectory.times, states=trajectory.states, names=np.array(trajectory.names), aero_force=trajectory.aero_force, wingbeat=beat.to_vector()
+    numpy.savez_compressed(
+        path, times=trajectory.times, states=trajectory.states, names=numpy.array(trajectory.names), aero_force=trajectory.aero_force, wingbeat=beat.to_vector()
     )
     return path
 
@@ -261,7 +313,7 @@ def _write_plots(out_dir: Path, sim, trajectory, beat, tips) -> list[Path]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
+    import numpy
 
     from workbench.viz import flight as flight_viz
     from workbench.viz import rollout as rollout_viz
@@ -269,7 +321,7 @@ def _write_plots(out_dir: Path, sim, trajectory, beat, tips) -> list[Path]:
     if len(trajectory.times) < 2:
         return []
     name = sim.bird.name
-    weight = float(sim.skeleton.total_mass * np.linalg.norm(sim.gravity))
+    weight = float(sim.skeleton.total_mass * numpy.linalg.norm(sim.gravity))
     figures = {
         "trunk-path.png": flight_viz.plot_trunk_path(trajectory, beat),
         "wingtip-paths.png": rollout_viz.plot_wingtip_paths(trajectory, tips, title=f"{name}: trunk and wing-tip paths (Figure 9)"),
@@ -287,42 +339,115 @@ def _write_plots(out_dir: Path, sim, trajectory, beat, tips) -> list[Path]:
 # --- the command line --------------------------------------------------------------------
 
 
-class _Progress:
-    """Two tqdm bars: wingbeats (the path's arc length flown) and the current beat's iterations."""
+#: The files that mark a folder as holding a run: the guard of ``--resume`` / ``--force``.
+RUN_FILES = ("summary.json", "checkpoint.npz")
 
-    def __init__(self, iterations: int):
+
+def _check_out(out_dir: Path, *, resume: bool, force: bool, can_resume: bool = True) -> None:
+    """Refuse to overwrite a previous run without --resume or --force; refuse --resume without a checkpoint (before any work)."""
+    from workbench.errors import ParameterError
+
+    found = [name for name in RUN_FILES if (out_dir / name).is_file()]
+    if resume and force:
+        raise ParameterError("--force", force, "not with --resume: --resume continues the run in --out, --force starts afresh over it")
+    if resume and "checkpoint.npz" not in found:
+        raise ParameterError("--resume", str(out_dir), "a folder with the checkpoint.npz of a run to continue (run without --resume to start)")
+    if found and not (resume or force):
+        options = "--resume to continue it, --force to start afresh over it" if can_resume else "--force to overwrite it"
+        raise ParameterError("--out", str(out_dir), f"a folder without a previous run; it holds {' and '.join(found)}: add {options}, or choose another --out")
+
+
+def _time_to_fly(path, s0: float, s1: float) -> float:
+    """Nominal time (s) to fly the path from arc length ``s0`` to ``s1`` at its desired speeds (floored at 0.5 m/s, as the synthesis does)."""
+    import numpy
+
+    if s1 <= s0:
+        return 0.0
+    s = numpy.linspace(s0, s1, 201)
+    v = numpy.maximum(numpy.asarray(path.speed(s), dtype=float), 0.5)
+    return float(numpy.trapezoid(1.0 / v, s))
+
+
+class _Progress:
+    """Two tqdm bars: wingbeats (the path's arc length flown) and the current beat's iterations.
+
+    The path bar's ETA is not tqdm's (metres per second since the bar
+    appeared): a takeoff covers few metres per wingbeat and a cruise many, so
+    that rate put the ETA after the first beat at hours. A beat's annealing
+    costs about the same per second of flight, whatever the speed, so the ETA
+    is the wall time so far times the ratio of the nominal flight time (at the
+    path's desired speeds) still ahead to the nominal flight time flown: a
+    running average over every beat of this session. It shows from the end of
+    the session's first beat on.
+    """
+
+    def __init__(self, iterations: int, path, clock=time.perf_counter):
         from tqdm import tqdm
 
         self._tqdm = tqdm
         self.iterations = iterations
+        self.path = path
+        self.clock = clock
         self.path_bar = None
         self.beat_bar = None
+        self.length = None  #: arc length of the path's end, m (from the first event)
+        self.beats_started = 0  #: wingbeats begun in this session (0: a resumed run had nothing left to do)
+        self._start = None  #: (wall clock, arc length) at the session's first beat
+        self._beat = ""
+        self._eta = ""
 
     def __call__(self, event, **info):
         if event == "beat_start":
-            if self.path_bar is None:
-                self.path_bar = self._tqdm(total=round(info["length"], 1), desc="path (m)", unit="m", position=0, dynamic_ncols=True)
-            self.path_bar.n = round(min(info["s"], info["length"]), 1)
-            self.path_bar.set_postfix_str(f"beat {info['index']}, t = {info['time']:.2f} s")
-            # disable=None: the iteration bar only on a terminal (a log gets the per-beat lines)
-            self.beat_bar = self._tqdm(
-                total=self.iterations, desc=f"beat {info['index']}", unit="it", position=1, leave=False, dynamic_ncols=True, disable=None, mininterval=0.2
-            )
+            self._on_beat_start(info)
         elif event == "iteration" and self.beat_bar is not None:
+            self.beat_bar.total = info["iterations"]  # the optimizer's budget (annealing's iterations)
             self.beat_bar.n = info["k"]
             self.beat_bar.set_postfix_str(f"best E {info['best']:.4g}")
             self.beat_bar.refresh()
         elif event == "beat_end":
-            r = info["record"]
-            if self.beat_bar is not None:
-                self.beat_bar.close()
-            self._tqdm.write(
-                f"beat {r.index}: {1 / r.duration:.2f} Hz, E {r.value_start:.4g} -> {r.value:.4g}, "
-                f"off the path {r.deviation:.2f} m, speed error {r.speed_error:+.2f} m/s ({r.wall_time:.1f} s)",
-                file=sys.stderr,
+            self._on_beat_end(info["record"])
+        elif event == "fallback":
+            self._tqdm.write(f"beat {info['index']}: {info['optimizer']} failed ({info['status']}); annealing the beat instead", file=sys.stderr)
+
+    def _on_beat_start(self, info):
+        self.beats_started += 1
+        length = info["length"]
+        if self.path_bar is None:
+            self.length = length
+            self._start = (self.clock(), min(info["s"], length))
+            self.path_bar = self._tqdm(
+                total=round(length, 1), desc="path", unit="m", position=0, dynamic_ncols=True,
+                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} m [{elapsed}{postfix}]",
             )
-            self.path_bar.n = round(r.s, 1)
-            self.path_bar.refresh()
+        self._set_s(info["s"])
+        self._beat = f"beat {info['index']}, t = {info['time']:.2f} s"
+        self.path_bar.set_postfix_str(self._beat + self._eta, refresh=False)
+        # disable=None: the iteration bar only on a terminal (a log gets the per-beat lines)
+        self.beat_bar = self._tqdm(
+            total=self.iterations, desc=f"beat {info['index']}", unit="it", position=1, leave=False, dynamic_ncols=True, disable=None, mininterval=0.2
+        )
+
+    def _on_beat_end(self, r):
+        if self.beat_bar is not None:
+            self.beat_bar.close()
+        self._tqdm.write(
+            f"beat {r.index}: {1 / r.duration:.2f} Hz, E {r.value_start:.4g} -> {r.value:.4g}, "
+            f"off the path {r.deviation:.2f} m, speed error {r.speed_error:+.2f} m/s ({_duration(r.wall_time)})",
+            file=sys.stderr,
+        )
+        s = self._set_s(r.s)
+        wall0, s0 = self._start
+        flown, ahead = _time_to_fly(self.path, s0, s), _time_to_fly(self.path, s, self.length)
+        if flown > 0:
+            eta = (self.clock() - wall0) * ahead / flown
+            self._eta = f", ETA {self._tqdm.format_interval(eta)}"
+        self.path_bar.set_postfix_str(self._beat + self._eta)  # refreshes
+
+    def _set_s(self, s: float) -> float:
+        """Put the path bar at arc length ``s``, clamped to the path: the last beat may end past its end."""
+        s = min(max(float(s), 0.0), self.length)
+        self.path_bar.n = min(round(s, 1), self.path_bar.total)
+        return s
 
     def close(self):
         for bar in (self.beat_bar, self.path_bar):
@@ -330,52 +455,124 @@ class _Progress:
                 bar.close()
 
 
+def _bird_warning(bird, scenario) -> str | None:
+    """A warning when the scenario is made for another bird (its ``bird`` field), else None."""
+    made_for = {scenario.bird, Path(scenario.bird).stem}
+    flying = {bird.name, Path(str(bird.path)).stem}
+    if made_for & flying:
+        return None
+    return (
+        f"warning: the scenario {scenario.name} is made for the bird {scenario.bird!r}, not {bird.name!r}: its path's "
+        f"scale and speeds may not suit this bird (bundled scenarios: {bird.name}-cruise, {bird.name}-full, ...; see birds/paths/)"
+    )
+
+
 def fly_path(
-    bird_name: str,
+    bird_name: str | None,
     path_name: str,
-    out_dir: Path,
+    out_dir: Path | None = None,
     *,
     seed: int = 0,
     iterations: int = 1000,
     resume: bool = False,
+    force: bool = False,
     workers: int = 2,
     animation: bool = True,
     slowdown: float = 2.0,
     max_beats: int | None = None,
+    optimizer: str = "anneal",
+    optimizer_options: dict | None = None,
 ) -> list[Path]:
-    """Synthesize a flight along a scenario's path and write results, plots and animation (module docstring)."""
+    """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
+
+    ``bird_name`` None: the bird the scenario is made for. ``out_dir`` None:
+    ``results/<bird>/<scenario>``. A folder holding a previous run is refused
+    unless ``resume`` (continue its checkpoint) or ``force`` (start afresh;
+    its checkpoint and summary are removed first). Every option is checked
+    before the simulator is built.
+    """
+    from workbench.birds import load_bird
+    from workbench.errors import ParameterError
+    from workbench.path import load_scenario
+
+    whole = (
+        ("--iterations", iterations, "annealing iterations per wingbeat"),
+        ("--workers", workers, "candidates evaluated at once"),
+        ("--max-beats", max_beats, "wingbeats"),
+    )
+    for option, value, what in whole:
+        if value is not None and not (isinstance(value, int) and value >= 1):
+            raise ParameterError(option, value, f"a whole number of {what} >= 1")
+    if not (math.isfinite(slowdown) and slowdown > 0):
+        raise ParameterError("--slowdown", slowdown, "a positive factor")
+    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options)
+    scenario = load_scenario(path_name)
+    bird = load_bird(bird_name if bird_name is not None else scenario.bird)
+    out_dir = Path(out_dir) if out_dir is not None else Path("results") / Path(str(bird_name or scenario.bird)).stem / Path(path_name).stem
+    _check_out(out_dir, resume=resume, force=force)
+    warning = _bird_warning(bird, scenario)
+    if warning:
+        print(f"workbench: {warning}", file=sys.stderr, flush=True)
+    if force:
+        for name in RUN_FILES:  # a run killed before its first checkpoint must not leave the old one to resume
+            (out_dir / name).unlink(missing_ok=True)
+    return _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown)
+
+
+def _settings(iterations, seed, workers, max_beats, optimizer, options):
+    """The synthesis settings of the command line, checked (an unknown optimizer or option is exit 2)."""
+    from workbench.errors import ParameterError
+    from workbench.synthesis import SynthesisSettings
+
+    try:
+        return SynthesisSettings(iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {})
+    except ParameterError as e:
+        raise ParameterError(f"--{e.parameter.replace('_', '-')}", e.value, e.expected) from None
+
+
+def _optimizer_options(pairs) -> dict:
+    """``--optimizer-option KEY=VALUE`` pairs; a VALUE that reads as JSON (a number, true) is that, else a string."""
+    from workbench.errors import ParameterError
+
+    options = {}
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        if not sep or not key:
+            raise ParameterError("--optimizer-option", pair, "KEY=VALUE, e.g. max_iterations=40")
+        try:
+            options[key] = json.loads(value)
+        except json.JSONDecodeError:
+            options[key] = value
+    return options
+
+
+def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     from workbench import synthesis
-    from workbench.birds import load_bird
-    from workbench.errors import ParameterError
-    from workbench.path import load_scenario
-    from workbench.simulate import build
     from workbench.viz import scene
     from workbench.viz import synthesis as synthesis_viz
 
-    if iterations < 1:
-        raise ParameterError("--iterations", iterations, "a whole number of annealing iterations >= 1")
-    if max_beats is not None and max_beats < 1:
-        raise ParameterError("--max-beats", max_beats, "a whole number of wingbeats >= 1")
-    bird = load_bird(bird_name)
-    scenario = load_scenario(path_name)
-    _say(f"building the {bird.name} simulator (a first compiled run spends 5-10 s in gcc; cached afterwards)")
-    sim = build(bird)
+    sim = _build_simulator(bird)
+    doing = f"resuming {scenario.name} from the checkpoint in {out_dir}" if resume else f"synthesizing {scenario.name}"
+    how = f"{settings.iterations} annealing iterations per wingbeat" if settings.optimizer == "anneal" else f"optimizer {settings.optimizer}"
     _say(
-        f"synthesizing {scenario.name}: {scenario.path.length:.1f} m, {scenario.flight_time:.1f} s nominal, "
-        f"{iterations} annealing iterations per wingbeat, seed {seed}, {workers} worker(s); checkpoints in {out_dir}"
+        f"{doing}: {scenario.path.length:.1f} m, {scenario.flight_time:.1f} s nominal, "
+        f"{how}, seed {settings.seed}, {settings.workers} worker(s); checkpoints in {out_dir}"
     )
-    progress = _Progress(iterations)
+    progress = _Progress(settings.iterations, scenario.path)
     try:
-        result = synthesis.synthesize(
-            bird, scenario, out=out_dir, resume=resume, simulator=sim, progress=progress, iterations=iterations, seed=seed, workers=workers, max_beats=max_beats
-        )
+        result = synthesis.synthesize(bird, scenario, settings, out=out_dir, resume=resume, simulator=sim, progress=progress)
     finally:
         progress.close()
+    if resume and progress.beats_started == 0:
+        _say(
+            f"--resume: the checkpoint in {out_dir} already holds the whole run ({result.status}, {len(result.beats)} wingbeats): "
+            "nothing left to anneal; writing its results and plots" + (" and the animation" if animation else "") + " again from the checkpoint"
+        )
     npz, summary_path = result.save(out_dir, feather_forces_every=max(1, int(round(0.02 / sim.dt))), simulator=sim)
     written = [npz, summary_path]
     figures = {
@@ -390,71 +587,226 @@ def fly_path(
         traj = result.trajectory
         tips = scene.wingtip_paths(sim, traj, every=max(1, len(traj.times) // 600))
         _say(f"rendering the animation ({len(traj.times)} states, {slowdown:g}x slower than real time)")
-        written.append(scene.animate_flight(sim, traj, out_dir / "flight.mp4", fps=30, slowdown=slowdown, trails=tips))
-        written.append(scene.animate_flight(sim, traj, out_dir / "flight.gif", fps=10, slowdown=slowdown, window_size=(480, 272), trails=tips))
+        for name, options in (("flight.mp4", {"fps": 30}), ("flight.gif", {"fps": 10, "window_size": (480, 272)})):
+            written.append(scene.animate_flight(sim, traj, out_dir / name, slowdown=slowdown, trails=tips, desired_path=result.path, **options))
     s = result.summary()
+    paper_min = s["reference"].get("paper_optimization_time_min")
+    paper = "the paper has no such bird" if paper_min is None else f"paper: {paper_min:.0f} min for its full path"
     _say(
-        f"{s['status']}: {s['beats']} wingbeats, {s['flight_time_s']:.2f} s of flight in {s['wall_time_s'] / 60:.1f} min "
-        f"(paper: {s['reference']['paper_optimization_time_min']:.0f} min for its full path); final deviation "
+        f"{_STATUS.get(s['status'], s['status'])} ({s['beats_off_path']} of {s['beats']} wingbeats farther than {result.settings.lost_distance:.1f} m from the path): "
+        f"{s['beats']} wingbeats, {s['flight_time_s']:.2f} s of flight in {_duration(s['wall_time_s'])} "
+        f"({paper}); final deviation "
         f"{s['final_deviation_m']:.2f} m, rms speed error {s['rms_speed_error_m_per_s']:.2f} m/s; cruise wingbeat "
-        f"{s['cruise_wingbeat_frequency_hz']:.2f} Hz (Pennycuick 1996: {s['reference']['pennycuick_1996_hz']:.2f} Hz)"
+        f"{s['cruise_wingbeat_frequency_hz']:.2f} Hz (Pennycuick 1996: {s['reference']['pennycuick_1996_hz']:.2f} Hz), Strouhal number "
+        f"{s['strouhal_number']:.2f} (cruising birds 0.2-0.4), largest bank {s['max_bank_deg'] or 0:.0f} deg"
     )
     if s["message"]:
         _say(s["message"])
     return written
 
 
+#: How the command names a run's status (summary.json's ``status``).
+_STATUS = {
+    "reached_end": "reached the path's end on the path",
+    "ended_off_path": "reached the path's end OFF the path",
+    "time_limit": "did not reach the path's end in time",
+    "max_beats": "stopped after --max-beats",
+    "diverged": "diverged",
+}
+
+
+def compare_optimizers(bird_name, path_name, out_dir=None, *, beats=5, iterations=1000, seed=0, optimizers=None) -> list[Path]:
+    """``workbench compare``: every optimizer on the same first beats (:func:`workbench.comparison.compare_optimizers`)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from workbench import comparison
+    from workbench.birds import load_bird
+    from workbench.errors import ParameterError
+    from workbench.optimize import OPTIMIZERS
+    from workbench.path import load_scenario
+    from workbench.viz.optimize import plot_comparison
+
+    for option, value in (("--beats", beats), ("--iterations", iterations)):
+        if not (isinstance(value, int) and value >= 1):
+            raise ParameterError(option, value, "a whole number >= 1")
+    names = list(OPTIMIZERS) if optimizers is None else optimizers
+    unknown = [n for n in names if n not in OPTIMIZERS]
+    if unknown or not names:
+        raise ParameterError("--optimizers", ",".join(names), f"comma-separated names from {', '.join(OPTIMIZERS)}")
+    scenario = load_scenario(path_name)
+    bird = load_bird(bird_name if bird_name is not None else scenario.bird)
+    out_dir = Path(out_dir) if out_dir is not None else Path("results") / Path(str(bird_name or scenario.bird)).stem / f"{Path(path_name).stem}-compare"
+    sim = _build_simulator(bird)
+
+    def progress(name, event, **info):
+        if event == "beat_end":
+            r = info["record"]
+            print(f"{name} beat {r.index}: E {r.value_start:.4g} -> {r.value:.4g} in {_duration(r.wall_time)} ({r.evaluations} evaluations)", file=sys.stderr, flush=True)
+
+    _say(f"comparing {', '.join(names)} on the first {beats} wingbeats of {scenario.name} (seed {seed}, {iterations} annealing iterations per beat)")
+    result = comparison.compare_optimizers(bird, scenario, beats=beats, iterations=iterations, seed=seed, optimizers=names, simulator=sim, progress=progress)
+    written = [result.save(out_dir)]
+    fig = plot_comparison(result)
+    fig.savefig(out_dir / "comparison.png", dpi=110)
+    plt.close(fig)
+    written.append(out_dir / "comparison.png")
+    for name, row in result.table().items():
+        _say(f"{name}: E per beat {', '.join(f'{e:.4g}' for e in row['E'])}; {row['evaluations']} evaluations ({row['gradient_evaluations']} with gradient), {_duration(row['wall_time_s'])}; {row['deviation_m']:.2f} m off the path")
+    return written
+
+
+def new_bird(name, out, *, mass, span, wing_area, cruise_speed=None, species=None, source=None, force=False) -> list[Path]:
+    """``workbench new-bird``: write a bird file from mass, span, wing area (:func:`workbench.birdgen.write_bird`)."""
+    from workbench.birdgen import write_bird
+    from workbench.errors import ParameterError
+
+    sources = {key: source for key, value in (("mass", mass), ("span", span), ("wing_area", wing_area), ("cruise_speed", cruise_speed)) if source and value is not None}
+    words = [f"workbench new-bird {name} --mass {mass:g} --span {span:g} --wing-area {wing_area:g}"]
+    if cruise_speed is not None:
+        words.append(f"--cruise-speed {cruise_speed:g}")
+    try:
+        path = write_bird(out, name, mass, span, wing_area, cruise_speed, force=force, species=species, sources=sources, command=" ".join(words))
+    except ParameterError as e:  # the library's names -> the command line's options
+        option = {"mass": "--mass", "span": "--span", "wing_area": "--wing-area", "cruise_speed": "--cruise-speed", "name": "NAME"}.get(e.parameter, e.parameter)
+        raise ParameterError(option, e.value, e.expected) from None
+    _say(f"wrote the bird file {path}; fly it with: workbench new-path {path} --kind cruise --out <name>-cruise.toml, then workbench fly {path} --path <name>-cruise.toml")
+    return [path]
+
+
+def new_path(bird, kind, out, *, force=False) -> list[Path]:
+    """``workbench new-path``: write one of the bird's scenario files (:func:`workbench.pathgen.write_path`)."""
+    from workbench.pathgen import write_path
+
+    path = write_path(bird, kind, out, force=force)
+    _say(f"wrote the {kind} scenario {path} for the bird {bird}")
+    return [path]
+
+
+def _add_bird(command, default: str | None, default_text: str) -> None:
+    """BIRD as a positional argument and as --bird, on every command (:func:`_bird`)."""
+    what = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file"
+    command.add_argument("bird", nargs="?", default=None, metavar="BIRD", help=f"{what} (default: {default_text}); or give it as --bird")
+    command.add_argument("--bird", dest="bird_option", default=None, metavar="BIRD", help="the same as BIRD")
+    command.set_defaults(bird_default=default)
+
+
+def _bird(args) -> str | None:
+    """The bird of the command line, given as BIRD or --bird (the same one if both)."""
+    from workbench.errors import ParameterError
+
+    if args.bird is not None and args.bird_option is not None and args.bird != args.bird_option:
+        raise ParameterError("--bird", args.bird_option, f"the same bird as BIRD ({args.bird!r}), or only one of the two")
+    return args.bird or args.bird_option or args.bird_default
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="workbench", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     commands = parser.add_subparsers(dest="command", required=True)
-    bird_help = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file (default: eagle)"
+    force_help = "write into --out even if it holds a previous run (summary.json, checkpoint.npz)"
 
-    fly_cmd = commands.add_parser("fly", help="synthesize a flight along a path (§6): anneal every wingbeat; results, plots, animation")
-    fly_cmd.add_argument("bird", help="a bundled bird name (eagle, raven, sparrow) or the path of a bird file")
+    fly_help = "synthesize a flight along a path (section 6): anneal every wingbeat; results, plots, animation"
+    fly_cmd = commands.add_parser("fly", help=fly_help, description=fly_help)
+    _add_bird(fly_cmd, None, "the bird the scenario is made for")
     fly_cmd.add_argument("--path", required=True, help="a bundled scenario (e.g. eagle-cruise, eagle-full; see birds/paths/) or a scenario file")
     fly_cmd.add_argument("--seed", type=int, default=0, help="annealing seed; the same seed gives the same flight (default: 0)")
-    fly_cmd.add_argument("--iterations", type=int, default=1000, help="annealing iterations per wingbeat (default: 1000, §5.2)")
+    fly_cmd.add_argument("--iterations", type=int, default=1000, help="annealing iterations per wingbeat (default: 1000, section 5.2)")
     fly_cmd.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>/<path>)")
-    fly_cmd.add_argument("--resume", action="store_true", help="continue an interrupted run from the checkpoint in --out")
+    start = fly_cmd.add_mutually_exclusive_group()
+    start.add_argument("--resume", action="store_true", help="continue the run whose checkpoint is in --out (interrupted or finished)")
+    start.add_argument("--force", action="store_true", help=f"{force_help}: start afresh, discarding its checkpoint")
     fly_cmd.add_argument("--workers", type=int, default=2, help="candidates evaluated at once; the result does not depend on it (default: 2)")
     fly_cmd.add_argument("--max-beats", type=int, default=None, help="stop after this many wingbeats (default: at the path's end)")
     fly_cmd.add_argument("--no-animation", action="store_true", help="skip the MP4/GIF")
+    fly_cmd.add_argument(
+        "--optimizer", default="anneal", help="who chooses each wingbeat: anneal (section 5.2, the default), ipopt, ipopt-ms or hybrid (see workbench compare)"
+    )
+    fly_cmd.add_argument("--optimizer-option", action="append", metavar="KEY=VALUE", help="an option of the optimizer (repeatable), e.g. max_iterations=40")
 
-    simulate = commands.add_parser("simulate", help="fly a bird's default wingbeats; write trajectory, plots, animation")
-    simulate.add_argument("--bird", default="eagle", help=bird_help)
+    compare_help = "fly the first wingbeats of a path once per optimizer from the same start; comparison.json and comparison.png"
+    compare = commands.add_parser("compare", help=compare_help, description=compare_help)
+    _add_bird(compare, None, "the bird the scenario is made for")
+    compare.add_argument("--path", required=True, help="a bundled scenario (e.g. eagle-cruise, eagle-landing) or a scenario file")
+    compare.add_argument("--beats", type=int, default=5, help="wingbeats each optimizer flies (default: 5)")
+    compare.add_argument("--iterations", type=int, default=1000, help="annealing iterations per wingbeat (default: 1000)")
+    compare.add_argument("--seed", type=int, default=0, help="the seed of every run (default: 0)")
+    compare.add_argument("--optimizers", default=None, help="comma-separated names (default: all of them)")
+    compare.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>/<path>-compare)")
+
+    simulate_help = "fly a bird's default wingbeats; write trajectory, plots, animation"
+    simulate = commands.add_parser("simulate", help=simulate_help, description=simulate_help)
+    _add_bird(simulate, "eagle", "eagle")
     simulate.add_argument("--beats", type=int, default=6, help="number of default wingbeats to fly (default: 6)")
     simulate.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>/flight)")
+    simulate.add_argument("--force", action="store_true", help=f"{force_help}: overwrite it")
     simulate.add_argument(
         "--mode", choices=("auto", "compiled", "interpreted", "numpy"), default="auto", help="simulator path (default: auto = compiled, else interpreted)"
     )
     simulate.add_argument("--dt", type=float, default=None, help="time step in s (default: the bird file's Table 2 step)")
     simulate.add_argument("--slowdown", type=float, default=4.0, help="play the MP4 this many times slower than real time (default: 4)")
     simulate.add_argument(
-        "--plain-pd", action="store_true", help="the paper's explicit PD (§3) instead of the default stable PD; it needs the Table 2 step"
+        "--plain-pd", action="store_true", help="the paper's explicit PD (section 3) instead of the default stable PD; it needs the Table 2 step"
     )
 
-    figures = commands.add_parser("figures", help="render Figures 5, 6 and 8 for one bird to PNG files")
-    figures.add_argument("--bird", default="eagle", help=bird_help)
+    new_bird_help = "write a bird file from mass, span and wing area: every other number scaled from the shipped birds and published regressions, each with its source"
+    nb = commands.add_parser("new-bird", help=new_bird_help, description=new_bird_help)
+    nb.add_argument("name", metavar="NAME", help="the bird's short name (letters, digits, - and _)")
+    nb.add_argument("--mass", type=float, required=True, metavar="KG", help="body mass, kg")
+    nb.add_argument("--span", type=float, required=True, metavar="M", help="full wing span, m")
+    nb.add_argument("--wing-area", type=float, required=True, metavar="M2", help="area of both wings, m2")
+    nb.add_argument("--cruise-speed", type=float, default=None, metavar="M/S", help="cruising airspeed, m/s (default: Alerstam et al. 2007's regression on the wing loading)")
+    nb.add_argument("--species", default=None, help="the file's species string (default: NAME)")
+    nb.add_argument("--source", default=None, help="where the numbers given come from (a reference); stored as their source")
+    nb.add_argument("--out", type=Path, required=True, metavar="FILE", help="the bird file to write (.toml)")
+    nb.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+
+    new_path_help = "write a scenario file (a path to fly) scaled to a bird: cruise, takeoff, turn-left, turn-right, descent, landing or full"
+    npth = commands.add_parser("new-path", help=new_path_help, description=new_path_help)
+    _add_bird(npth, None, "required")
+    npth.add_argument("--kind", required=True, help="cruise, takeoff, turn-left, turn-right, descent, landing or full")
+    npth.add_argument("--out", type=Path, required=True, metavar="FILE", help="the scenario file to write (.toml; its name is the scenario's)")
+    npth.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
+
+    figures_help = "render Figures 5, 6 and 8 for one bird to PNG files"
+    figures = commands.add_parser("figures", help=figures_help, description=figures_help)
+    _add_bird(figures, "eagle", "eagle")
     figures.add_argument("--out", type=Path, default=None, help="output folder (default: results/<bird>)")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
-    stem = Path(args.bird).stem
     try:
-        if args.command == "fly":
-            out = args.out or Path("results") / stem / Path(args.path).stem
+        bird = None if args.command == "new-bird" else _bird(args)
+        if args.command == "new-bird":
+            written, complete = new_bird(
+                args.name, args.out, mass=args.mass, span=args.span, wing_area=args.wing_area, cruise_speed=args.cruise_speed,
+                species=args.species, source=args.source, force=args.force,
+            ), True
+        elif args.command == "new-path":
+            if bird is None:
+                from workbench.errors import ParameterError
+
+                raise ParameterError("BIRD", None, "the bird to scale the path to: a bundled bird name or a bird file path")
+            written, complete = new_path(bird, args.kind, args.out, force=args.force), True
+        elif args.command == "fly":
             written = fly_path(
-                args.bird, args.path, out, seed=args.seed, iterations=args.iterations, resume=args.resume, workers=args.workers, animation=not args.no_animation,
-                max_beats=args.max_beats,
+                bird, args.path, args.out, seed=args.seed, iterations=args.iterations, resume=args.resume, force=args.force, workers=args.workers,
+                animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
             )
             complete = True
+        elif args.command == "compare":
+            names = [n.strip() for n in args.optimizers.split(",")] if args.optimizers else None
+            written, complete = compare_optimizers(bird, args.path, args.out, beats=args.beats, iterations=args.iterations, seed=args.seed, optimizers=names), True
         elif args.command == "simulate":
-            out = args.out or Path("results") / stem / "flight"
-            written, complete = fly(args.bird, args.beats, out, mode=args.mode, dt=args.dt, slowdown=args.slowdown, plain_pd=args.plain_pd)
+            out = args.out or Path("results") / Path(bird).stem / "flight"
+            written, complete = simulate_default_beats(
+                bird, args.beats, out, mode=args.mode, dt=args.dt, slowdown=args.slowdown, plain_pd=args.plain_pd, force=args.force
+            )
         else:
-            written, complete = render_figures(args.bird, args.out or Path("results") / stem), True
+            written, complete = render_figures(bird, args.out or Path("results") / Path(bird).stem), True
         for path in written:
             print(path)
     except WorkbenchError as error:

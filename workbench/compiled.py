@@ -83,6 +83,7 @@ __all__ = [
     "CompilationWarning",
     "SimulationDiverged",
     "Stepper",
+    "CompiledFunction",
     "cache_directory",
     "compile_function",
     "compile_rollout",
@@ -260,33 +261,60 @@ def compile_rollout(
     return Stepper(compiled, mode="compiled", library=lib, cache_hit=hit, compile_seconds=seconds, **stepper)
 
 
-def compile_function(function: _ca.Function, cache_key: str = "", mode: str = "auto", *, compiler=None, flags=DEFAULT_FLAGS, cache_dir=None, timeout: float = 600.0):
-    """Any CasADi Function compiled to a cached shared library and loaded: ``(function, mode)``.
+@dataclasses.dataclass(eq=False)
+class CompiledFunction:
+    """Any CasADi Function, compiled (or interpreted): made by :func:`compile_function`.
 
-    The cache, key and compiler of :func:`compile_rollout` (module docstring)
-    for Functions that are not a rollout chunk, such as an optimizer's
-    derivatives. The library is named after ``function.name()``, which must
-    be a C identifier. ``mode``: ``"compiled"`` raises
-    :class:`CompilationError` when the build fails, ``"auto"`` warns
-    (:class:`CompilationWarning`) and returns ``function`` itself to be
-    interpreted, ``"interpreted"`` returns it unbuilt. The returned mode says
-    which ("compiled" or "interpreted").
+    ``function`` is called like the original; the other attributes are those of :class:`Stepper`.
+    """
+
+    function: _ca.Function
+    mode: str
+    library: Path | None = None
+    cache_hit: bool = False
+    compile_seconds: float | None = None
+    fallback_reason: str | None = None
+
+
+def compile_function(
+    function: _ca.Function,
+    name: str,
+    cache_key: str = "",
+    mode: str = "auto",
+    *,
+    compiler: str | None = None,
+    flags=DEFAULT_FLAGS,
+    cache_dir=None,
+    timeout: float = 600.0,
+) -> CompiledFunction:
+    """Compile any CasADi Function with the system C compiler, through the rollout libraries' cache.
+
+    The same build, cache (key: the generated C source, ``cache_key``, the
+    compiler and its flags) and fallback as :func:`compile_rollout`, for
+    functions that are not a step: an objective and its gradient over a whole
+    beat (:mod:`workbench.optimize.shooting`), for example. ``name`` names
+    the library and the compiled function (made a C identifier); ``mode`` is
+    ``"auto"`` (the interpreter, with a :class:`CompilationWarning`, if
+    compiling fails), ``"compiled"`` (or :class:`CompilationError`) or
+    ``"interpreted"``.
     """
     if mode not in ("auto", "compiled", "interpreted"):
         raise ParameterError("mode", mode, '"auto", "compiled" or "interpreted"')
-    name = function.name()
-    if _c_identifier(name) != name:
-        raise ParameterError("function.name()", name, "a C identifier (letters, digits, underscores)")
+    if not isinstance(function, _ca.Function):
+        raise ParameterError("function", function, "a casadi.Function")
+    c_name = _c_identifier(name)
     if mode == "interpreted":
-        return function, "interpreted"
+        return CompiledFunction(function, "interpreted")
+    inputs = function.mx_in()
+    named = _ca.Function(c_name, inputs, function.call(inputs), function.name_in(), function.name_out())
     try:
-        compiled, _, _, _ = _compiled(function, name, cache_key, compiler, tuple(flags), cache_dir, timeout)
+        compiled, lib, hit, seconds = _compiled(named, c_name, cache_key, compiler, tuple(flags), cache_dir, timeout)
     except _BuildFailed as e:
         if mode == "compiled":
-            raise CompilationError(f"could not compile {name!r}: {e}") from None
-        warnings.warn(f"{name}: running CasADi's interpreter (slower): {e}", CompilationWarning, stacklevel=2)
-        return function, "interpreted"
-    return compiled, "compiled"
+            raise CompilationError(f"could not compile {c_name!r}: {e}") from None
+        warnings.warn(f"{c_name}: running CasADi's interpreter (slower): {e}", CompilationWarning, stacklevel=2)
+        return CompiledFunction(function, "interpreted", fallback_reason=str(e))
+    return CompiledFunction(compiled, "compiled", library=lib, cache_hit=hit, compile_seconds=seconds)
 
 
 # --- the driver ---------------------------------------------------------------------------

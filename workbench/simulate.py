@@ -60,6 +60,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import math
+import weakref
 from pathlib import Path
 
 import casadi as _ca
@@ -69,7 +70,7 @@ from workbench import np
 from workbench.compiled import Stepper, compile_rollout, rollout
 from workbench.dynamics import GRAVITY, configuration_derivative, forward_dynamics, forward_kinematics, integrate_configuration
 from workbench.errors import ParameterError, SimulationDiverged
-from workbench.model import bird_model
+from workbench.model import BirdModel, bird_model
 from workbench.feathers import FeatherModel, FeatherModelProtocol, build_feathers
 from workbench.skeleton import TREE_DOFS, Skeleton, neutral_state
 from workbench.spatial import mm, rotation_matrices
@@ -89,6 +90,7 @@ __all__ = [
     "TetheredBeat",
     "Simulator",
     "build",
+    "simulator",
     "beat_parameters",
     "pd_targets",
     "schedule_parameters",
@@ -415,12 +417,15 @@ class Simulator:
         if stable_pd and integrator != "semi_implicit_euler":
             raise ParameterError("stable_pd", stable_pd, 'False with integrator="rk4" (stable PD is built on semi-implicit Euler)')
         if isinstance(bird, Skeleton):
-            self.skeleton = bird
             feathers = build_feathers(bird.bird, bird) if feathers is None else feathers
+            model = BirdModel(bird.bird, bird, feathers)
         else:  # a name, file, Bird or BirdModel: its one cached model (workbench.model)
             model = bird_model(bird)
-            self.skeleton = model.skeleton
-            feathers = model.feathers if feathers is None else feathers
+            if feathers is not None and feathers is not model.feathers:
+                model = BirdModel(model.bird, model.skeleton, feathers)
+            feathers = model.feathers
+        self.model = model  #: the bird, skeleton and feathers this simulator runs (workbench.model.BirdModel)
+        self.skeleton = model.skeleton
         self.bird = self.skeleton.bird
         self.tree = self.skeleton.tree
         if not isinstance(feathers, FeatherModelProtocol):
@@ -869,6 +874,25 @@ class Simulator:
             last_state=e.last_state,
             trajectory=states[:step].copy(),
         )
+
+
+_BUILT: "weakref.WeakKeyDictionary[BirdModel, dict]" = weakref.WeakKeyDictionary()
+
+
+def simulator(bird, mode: str = "auto", **options) -> Simulator:
+    """The :class:`Simulator` of ``bird`` (name, file, Bird or BirdModel) with these options, built once and kept.
+
+    ``build(bird, mode=mode, **options)``, remembered per model
+    (:func:`workbench.model.bird_model`) and options: the apps and lessons ask
+    for the same simulator many times. (The compiled library is cached on
+    disk anyway, :mod:`workbench.compiled`; this keeps the built object.)
+    """
+    model = bird_model(bird)
+    built = _BUILT.setdefault(model, {})
+    key = (mode, tuple(sorted((k, repr(v)) for k, v in options.items())))
+    if key not in built:
+        built[key] = Simulator(model, mode=mode, **options)
+    return built[key]
 
 
 def build(bird, **options) -> Simulator:

@@ -36,7 +36,8 @@ Choices the paper leaves open (arguments of :class:`SynthesisSettings`):
 * Symmetric beats (17 parameters) for planar scenarios without side wind,
   asymmetric (27) otherwise (turns, gusts).
 * A run stops when the bird's closest path point is within ``end_margin``
-  of the path's end ("reached_end"), when the flight time passes
+  of the path's end: "reached_end" when the bird is then within
+  ``lost_distance`` of the path, "ended_off_path" when it is farther; when the flight time passes
   ``time_limit_factor`` times the path's nominal time ("time_limit"), or when
   no candidate of a beat can be simulated ("diverged"). A bird that cannot
   follow keeps flying as well as it can; its deviation is recorded per beat
@@ -198,6 +199,7 @@ class BeatRecord:
     history_kinds: _numpy.ndarray = dataclasses.field(default_factory=lambda: _numpy.zeros(0, dtype=str))  #: (n,) "value" or "gradient"
     gradient_evaluations: int = 0
     optimizer_status: str = "ok"  #: "ok", or what went wrong (and what the loop did: "fell back to annealing: ...")
+    duration_bounds: tuple = (math.nan, math.nan)  #: s, the bounds the beat's duration was searched in
 
     @property
     def beat(self) -> WingbeatParams:
@@ -303,7 +305,7 @@ class FlightResult:
     settings: SynthesisSettings
     trajectory: Trajectory
     beats: tuple
-    status: str  #: "reached_end", "time_limit", "max_beats" or "diverged"
+    status: str  #: "reached_end" (on the path), "ended_off_path", "time_limit", "max_beats" or "diverged"
     wall_time: float  #: s, annealing and simulation (a resumed run adds its parts)
     path: FlightPath
     reference: dict  #: the bird's mass, span, area, reference frequency and the Pennycuick prediction
@@ -330,9 +332,15 @@ class FlightResult:
         """Median wingbeat frequency of the beats flown near the path's top speed, on straight, level stretches (Hz)."""
         return results.cruise_frequency(self.path, self.beats)
 
+    def as_flight(self) -> results.Flight:
+        """The flight as :mod:`workbench.results` reads files: arrays (every sample, no PD targets) and summary."""
+        return results.Flight(results.flight_arrays(self, targets=False), self.summary())
+
     def summary(self) -> dict:
-        """The JSON summary (format :data:`FORMAT_VERSION`, :func:`workbench.results.summarize`)."""
-        return results.summarize(self)
+        """The JSON summary (format :data:`FORMAT_VERSION`, :func:`workbench.results.summarize`), computed once."""
+        if "_summary" not in self.__dict__:  # the Strouhal number re-evaluates feather geometry: seconds
+            object.__setattr__(self, "_summary", results.summarize(self))
+        return self.__dict__["_summary"]
 
     def save(
         self, out, *, every: int = 1, feather_forces_every: int | None = None, simulator: Simulator | None = None, history_terms: bool = True, single: bool = False
@@ -435,8 +443,9 @@ def synthesize(
         "wing_area_m2": float(bird.reference.wing_area),
         "wingbeat_frequency_hz": f_ref,
         "pennycuick_1996_hz": pennycuick_frequency(mass, float(bird.reference.span), float(bird.reference.wing_area)),
-        "paper_optimization_time_min": float(bird.reference.optimization_time_min),
-        "paper_flight_time_s": float(bird.reference.flight_time),
+        # Table 2's paper-only numbers: None for a bird the paper does not have.
+        "paper_optimization_time_min": None if bird.reference.optimization_time_min is None else float(bird.reference.optimization_time_min),
+        "paper_flight_time_s": None if bird.reference.flight_time is None else float(bird.reference.flight_time),
         "time_step_s": float(sim.dt),
     }
     fingerprint = json.dumps(
@@ -468,7 +477,12 @@ def synthesize(
         s_c = float(path.closest(position, s_hint=loop.s_hint, window=window))
         k = len(loop.beats)
         if s_c >= path_end - end_margin:
-            loop.status = "reached_end"
+            off = float(_numpy.linalg.norm(position - _numpy.asarray(path.point(s_c), dtype=float)))
+            if off <= settings.lost_distance:
+                loop.status = "reached_end"
+            else:  # the closest path point is at the end, but the bird is not on the path there
+                loop.status = "ended_off_path"
+                loop.message = f"at the path's end the bird is {off:.2f} m from it (more than {settings.lost_distance:.2f} m): it did not follow the path"
             break
         if loop.t_s >= time_limit:
             loop.status, loop.message = "time_limit", f"not at the path's end after {loop.t_s:.2f} s (limit {time_limit:.2f} s): the bird cannot keep up"
@@ -573,6 +587,15 @@ class BeatProblem:
                 raise ParameterError("name", name, f"one of {self.names}")
             x[self.names.index(name)] = value
         return _numpy.clip(x, self.lower, self.upper) if clip else x
+
+    def default_start(self) -> _numpy.ndarray:
+        """The bird's default beat (:meth:`Bird.default_wingbeat`) as a vector within the bounds.
+
+        A start for when the previous beat, continued from here, no longer
+        flies (its simulation diverges, so E is infinite and annealing has no
+        temperature to start at).
+        """
+        return _start_vector(None, self.bird, self.symmetric, self.lower, self.upper)
 
     def start_state(self, beat: WingbeatParams) -> _numpy.ndarray:
         """The state a candidate starts from: ``x0``; for the first beat with the joints on its own pattern (:func:`_on_pattern`)."""
@@ -715,6 +738,7 @@ def _one_beat(problem: BeatProblem, k, settings, report):
         history_kinds=_numpy.asarray(h.kinds, dtype=str),
         gradient_evaluations=result.gradient_evaluations,
         optimizer_status=status,
+        duration_bounds=(float(problem.lower[problem.names.index("uT")]), float(problem.upper[problem.names.index("uT")])),
     )
     return record, committed
 
@@ -741,7 +765,7 @@ _RECORD_ARRAYS = (
 )  # fmt: skip
 _RECORD_SCALARS = (
     "index", "start", "restart", "symmetric", "value", "value_start", "deviation", "speed_error", "s", "acceptance_rate", "evaluations", "wall_time",
-    "optimizer", "gradient_evaluations", "optimizer_status",
+    "optimizer", "gradient_evaluations", "optimizer_status", "duration_bounds",
 )  # fmt: skip
 
 
@@ -801,6 +825,8 @@ def _resume(out: Path | None, fingerprint: str) -> _Loop | None:
         scalars["index"], scalars["evaluations"], scalars["symmetric"] = int(scalars["index"]), int(scalars["evaluations"]), bool(scalars["symmetric"])
         if "gradient_evaluations" in scalars:
             scalars["gradient_evaluations"] = int(scalars["gradient_evaluations"])
+        if "duration_bounds" in scalars:
+            scalars["duration_bounds"] = tuple(scalars["duration_bounds"])
         arrays = {n: data[f"beat{i}_{n}"].copy() for n in _RECORD_ARRAYS if f"beat{i}_{n}" in data.files}
         loop.beats.append(BeatRecord(**scalars, **arrays))
     return loop

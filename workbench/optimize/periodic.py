@@ -287,8 +287,9 @@ class _Interval:
         # The label of the cached libraries; the cache key hashes their C source, which holds the whole
         # step (bird, integrator, feathers) but not the simulator's own dt: the step length is an input here.
         key = f"trim interval|{simulator.bird.name}|steps={steps}"
-        self.rollout, self.mode = compile_function(rollout, key, mode)
-        self._sens, _ = compile_function(sens, key, mode)
+        built = compile_function(rollout, rollout.name(), key, mode)
+        self.rollout, self.mode = built.function, built.mode
+        self._sens = compile_function(sens, sens.name(), key, mode).function
         self._cache: dict = {}
         self._jacobian = _IntervalJacobian(self)  # kept alive: CasADi holds Callbacks by reference
         zs, ws, ts = MX.sym("z", mirror.n), MX.sym("w", _N_W), MX.sym("timing", 2)

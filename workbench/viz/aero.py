@@ -24,13 +24,12 @@ in radians.
 from __future__ import annotations
 
 import html
-import io
 import math
 import os
 import re
 import time
 
-import numpy as np
+import numpy
 
 from workbench import aero
 from workbench.errors import WorkbenchError
@@ -75,8 +74,8 @@ class CoefficientPanel:
 
     def __init__(self, ax, n=721, show_ratio=True):
         self.ax = ax
-        self.deg = np.linspace(-90.0, 90.0, n)
-        self.theta = np.radians(self.deg)
+        self.deg = numpy.linspace(-90.0, 90.0, n)
+        self.theta = numpy.radians(self.deg)
         ax.axhline(0.0, color="0.6", lw=0.7)
         ax.axvline(0.0, color="0.6", lw=0.7)
         (self.lift_line,) = ax.plot([], [], color=LIFT_COLOR, lw=2.2, label=r"lift $c_l(\theta)$")
@@ -99,7 +98,7 @@ class CoefficientPanel:
             self.ratio_ax.tick_params(axis="y", colors=RATIO_COLOR)
             handles.append(self.ratio_line)
         ax.set_xlim(-96.0, 96.0)  # a little room so the points at ±90° show whole
-        ax.set_xticks(np.arange(-90, 91, 30))
+        ax.set_xticks(numpy.arange(-90, 91, 30))
         ax.set_xlabel(r"angle of attack $\theta$ (degrees)")
         ax.set_ylabel("coefficient")
         ax.set_title("Figure 8: lift and drag coefficients (§4.4)")
@@ -132,15 +131,15 @@ class CoefficientPanel:
         self.drag_points.set_data(*zip(*drag.points))
         self._sync_labels(self.ax, self.lift_labels, lift.points, "x", LIFT_COLOR, below=False)
         self._sync_labels(self.ax, self.drag_labels, drag.points, "y", DRAG_COLOR, below=True)
-        values = np.concatenate([cl, cd])
-        pad = 0.12 * max(float(np.ptp(values)), 0.5)
+        values = numpy.concatenate([cl, cd])
+        pad = 0.12 * max(float(numpy.ptp(values)), 0.5)
         wanted = (float(values.min()) - pad, float(values.max()) + 2 * pad)
         self.ax.set_ylim(*_steady_range(self.ax.get_ylim(), wanted))
         if self.ratio_ax is not None:
             # Where c_d is (nearly) zero the ratio is unbounded: leave a gap.
-            ratio = np.where(np.abs(cd) > 1e-6, cl / np.where(np.abs(cd) > 1e-6, cd, 1.0), np.nan)
+            ratio = numpy.where(numpy.abs(cd) > 1e-6, cl / numpy.where(numpy.abs(cd) > 1e-6, cd, 1.0), numpy.nan)
             self.ratio_line.set_data(self.deg, ratio)
-            finite = ratio[np.isfinite(ratio)]
+            finite = ratio[numpy.isfinite(ratio)]
             if finite.size:
                 lo, hi = float(finite.min()), float(finite.max())
                 span = max(hi - lo, 1.0)
@@ -197,8 +196,8 @@ def segment_in_stream(angle_deg, speed, area, lift, drag, scale=1.0, rho=aero.AI
     ``f_lift``, ``f_drag`` (3-vectors, N) and ``dynamic_force`` = ½ ρ s a |v|² (N).
     """
     theta = math.radians(angle_deg)
-    v_air = np.array([speed, 0.0, 0.0])
-    n = np.array([math.sin(theta), 0.0, math.cos(theta)])
+    v_air = numpy.array([speed, 0.0, 0.0])
+    n = numpy.array([math.sin(theta), 0.0, math.cos(theta)])
     f_lift, f_drag = aero.segment_forces(v_air, n, area, scale, rho, lift, drag)
     return {
         "v_air": v_air,
@@ -219,7 +218,7 @@ class SegmentPanel:
         from matplotlib.patches import Arc, FancyArrowPatch
 
         self.ax = ax
-        for z in np.linspace(-0.9, 0.9, 5):
+        for z in numpy.linspace(-0.9, 0.9, 5):
             ax.annotate("", xy=(-1.3, z), xytext=(-1.85, z),
                         arrowprops=dict(arrowstyle="->", color=AIR_COLOR, lw=1.4))
         self.air_text = ax.text(-1.57, 1.08, "", ha="center", va="bottom", color="tab:cyan", fontsize=9)
@@ -252,7 +251,7 @@ class SegmentPanel:
         """Redraw for a segment at ``angle_deg`` (deg) in air at ``speed`` (m/s), area ``area`` (m²)."""
         seg = segment_in_stream(angle_deg, speed, area, lift, drag, scale=scale, rho=rho)
         theta = math.radians(angle_deg)
-        chord = np.array([-math.cos(theta), math.sin(theta)]) * 0.5  # centre -> leading edge (x, z)
+        chord = numpy.array([-math.cos(theta), math.sin(theta)]) * 0.5  # centre -> leading edge (x, z)
         self.plate.set_data([chord[0], -chord[0]], [chord[1], -chord[1]])
         self.leading_edge.set_data([chord[0]], [chord[1]])
         lo, hi = sorted((180.0, 180.0 - angle_deg))
@@ -271,19 +270,19 @@ class SegmentPanel:
         self.normal_text.set_ha("right" if tip[0] < 0 else "left")
         # Arrows in coefficient units: newtons over ½ ρ s a |v|² (0 at zero speed).
         q = seg["dynamic_force"]
-        lift_xz = seg["f_lift"][[0, 2]] / q if q > 0 else np.zeros(2)
-        drag_xz = seg["f_drag"][[0, 2]] / q if q > 0 else np.zeros(2)
+        lift_xz = seg["f_lift"][[0, 2]] / q if q > 0 else numpy.zeros(2)
+        drag_xz = seg["f_drag"][[0, 2]] / q if q > 0 else numpy.zeros(2)
         lift_tip = _ARROW_PER_COEFFICIENT * lift_xz
         drag_tip = _ARROW_PER_COEFFICIENT * drag_xz
         self.lift_arrow.set_positions((0.0, 0.0), tuple(lift_tip))
         self.drag_arrow.set_positions((0.0, 0.0), tuple(drag_tip))
-        lift_n, drag_n = float(np.linalg.norm(seg["f_lift"])), float(np.linalg.norm(seg["f_drag"]))
+        lift_n, drag_n = float(numpy.linalg.norm(seg["f_lift"])), float(numpy.linalg.norm(seg["f_drag"]))
         # Short (or zero) lift arrows: lift the label clear of the plate and the drag label.
         lift_z = math.copysign(max(abs(lift_tip[1]), 0.3), lift_tip[1] if lift_tip[1] != 0 else seg["cl"])
-        self.lift_text.set_position((lift_tip[0] + 0.08, float(np.clip(lift_z, -1.3, 1.3))))
+        self.lift_text.set_position((lift_tip[0] + 0.08, float(numpy.clip(lift_z, -1.3, 1.3))))
         self.lift_text.set_text(f"lift {lift_n:.3g} N")
         # Above the drag arrow when the trailing edge hangs below it, else below.
-        self.drag_text.set_position((float(np.clip(max(drag_tip[0], 0.0), -1.5, 1.0)) + 0.05, 0.07 if angle_deg > 0 else -0.07))
+        self.drag_text.set_position((float(numpy.clip(max(drag_tip[0], 0.0), -1.5, 1.0)) + 0.05, 0.07 if angle_deg > 0 else -0.07))
         self.drag_text.set_va("bottom" if angle_deg > 0 else "top")
         self.drag_text.set_text(f"drag {drag_n:.3g} N")
         self.air_text.set_text(f"air {speed:.3g} m/s")
@@ -340,64 +339,13 @@ def _steady_range(current, wanted):
     """Keep the ``current`` axis range while it holds the ``wanted`` one and is at most twice as tall.
 
     Small slider moves then leave the ticks alone, and the app redraws only
-    its curves (:func:`_blit_png`).
+    its curves (:class:`workbench.viz.apps.Blitter`).
     """
     lo, hi = current
     w_lo, w_hi = wanted
     if lo <= w_lo and w_hi <= hi and (hi - lo) <= 2.0 * (w_hi - w_lo):
         return lo, hi
     return w_lo, w_hi
-
-
-def _content_artists(fig):
-    """The visible contents of the axes (:func:`workbench.viz.wingbeat.content_artists`)."""
-    from workbench.viz.wingbeat import content_artists
-
-    return [a for a in content_artists(fig) if a.get_visible()]
-
-
-def _blit_png(app, fig, canvas) -> bytes:
-    """PNG bytes of ``fig``: its axes' contents drawn over a cached picture of the axes (blitting).
-
-    The cache (``app._background``) is drawn again whenever an axis range or
-    title changes (new ticks, new text); otherwise only the contents are
-    drawn, several times faster than :func:`_render_png`'s whole figure.
-    """
-    from PIL import Image
-
-    moving = _content_artists(fig)
-    for artist in moving:
-        artist.set_animated(True)  # left out of the cached background
-    key = tuple((ax.get_xlim(), ax.get_ylim(), ax.get_title()) for ax in fig.axes)
-    if app._background is None or key != app._background_key:
-        canvas.draw()
-        app._background, app._background_key = canvas.copy_from_bbox(fig.bbox), key
-    else:
-        canvas.restore_region(app._background)
-    for artist in moving:
-        fig.draw_artist(artist)
-    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    buffer = io.BytesIO()
-    image.save(buffer, format="png", compress_level=1)
-    return buffer.getvalue()
-
-
-def _render_png(fig, canvas=None) -> bytes:
-    """PNG bytes of ``fig`` drawn by Agg at the figure's own dpi.
-
-    An app passes its one persistent ``FigureCanvasAgg``: reusing it (and its
-    renderer) and encoding with light compression is about twice as fast as
-    ``savefig``, which builds both anew on every call.
-    """
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from PIL import Image
-
-    canvas = FigureCanvasAgg(fig) if canvas is None else canvas
-    canvas.draw()
-    image = Image.frombuffer("RGBA", canvas.get_width_height(), canvas.buffer_rgba(), "raw", "RGBA", 0, 1)
-    buffer = io.BytesIO()
-    image.save(buffer, format="png", compress_level=1)
-    return buffer.getvalue()
 
 
 _EXPLORER_CLASS = None
@@ -421,6 +369,8 @@ def _explorer_class():
 def _make_explorer_class():
     import ipywidgets as widgets
 
+    from workbench.viz.apps import Blitter, app_figure, content_artists, show_png
+
     class LiftDragExplorer(widgets.VBox):
         """The §4.4 app: a bird's c_l, c_d curves with draggable points, and one segment.
 
@@ -436,20 +386,21 @@ def _make_explorer_class():
         message : ipywidgets.HTML
             Empty, or why the last point move was refused.
         output : ipywidgets.Output
+        png : bytes
+            The last picture shown.
+        blitter : workbench.viz.apps.Blitter
+            Redraws the axes' contents over a kept picture of the axes.
         last_render_seconds : float
             Duration of the last callback (curves, forces, PNG render).
         """
 
         def __init__(self, bird="eagle"):
-            from matplotlib.backends.backend_agg import FigureCanvasAgg
-            from matplotlib.figure import Figure
-
             from workbench.birds import available_birds, load_bird
 
             self._load_bird = load_bird
             self._updating = False
-            self._background = self._background_key = None  # the cached axes (see _blit_png)
             self.last_render_seconds = float("nan")
+            self.png = b""
             names = list(available_birds())
             # A bundled name, a bird file's path, or a loaded Bird; a bird that
             # is not bundled gets its own dropdown entry.
@@ -461,8 +412,8 @@ def _make_explorer_class():
                 self._extra_birds[initial] = self.bird_data
                 names.append(initial)
 
-            self.figure = Figure(figsize=(11.0, 4.3), dpi=APP_DPI)
-            self._canvas = FigureCanvasAgg(self.figure)
+            self.figure = app_figure((11.0, 4.3), dpi=APP_DPI)
+            self.blitter = Blitter(self.figure)
             ax_curves, ax_segment = self.figure.subplots(1, 2, width_ratios=[1.35, 1.0])
             self.curve_panel = CoefficientPanel(ax_curves)
             self.segment_panel = SegmentPanel(ax_segment)
@@ -577,18 +528,15 @@ def _make_explorer_class():
             self.curve_panel.ax.set_title(f"Figure 8: {name} lift and drag coefficients (§4.4)")
             if relayout:
                 self.figure.set_layout_engine("constrained")
-                self._canvas.draw()
+                self.figure.canvas.draw()
                 self.figure.set_layout_engine("none")
-                self._background = None
-            self._show(_blit_png(self, self.figure, self._canvas))
+                self.blitter.invalidate()
+            # The segment's numbers are its axis label; that axis has no ticks, so it is cheap to redraw.
+            moving = [a for a in content_artists(self.figure) if a.get_visible()] + [self.segment_panel.ax.xaxis]
+            self.blitter.set_moving(moving)
+            self.png = self.blitter.png()
+            show_png(self.output, self.png)
             self.last_render_seconds = time.perf_counter() - start
-
-        def _show(self, png):
-            from IPython.display import Image, display
-
-            self.output.clear_output(wait=True)
-            with self.output:
-                display(Image(data=png, format="png"))
 
     return LiftDragExplorer
 
