@@ -84,7 +84,15 @@ def trim() -> None:
     beat = trim_beat(sim)
     print(f"trim beat: {beat.status} after {beat.iterations} iterations in {time.perf_counter() - started:.0f} s; "
           f"{beat.frequency:.2f} Hz, {beat.power_per_kg:.1f} W/kg, periodicity defect {beat.periodicity_defect:.1e}", flush=True)
+    print(f"  Pennycuick 1996: {beat.pennycuick_frequency:.2f} Hz; lift/weight {beat.lift_to_weight:.3f} (periodic), "
+          f"{beat.bird_step_lift_to_weight:.3f} (bird's step), {beat.tethered_lift_to_weight:.3f} (tethered); "
+          f"E {beat.E:.4g} as the first beat of {beat.scenario}", flush=True)
     comparison = compare_with_annealed(beat, flight_dir, simulator=sim)
+    for side in ("trim", "annealed"):
+        c = comparison[side]
+        print(f"  {side}: {c['frequency_hz']:.2f} Hz, first beat E {c['first_beat']['E']:.4g}, "
+              f"{c['first_beat']['power_w_per_kg']:.1f} W/kg, lift/weight {c['first_beat']['lift_to_weight']:.3f}, "
+              f"tethered {c['tethered_lift_to_weight']:.3f}", flush=True)
     flight = as_flight(flight_dir)
     index = int(comparison["annealed_beat"])
     start = float(flight.beat_starts[index])
