@@ -12,10 +12,14 @@ libraries are compiled (or loaded from the cache) before the clocks start.
 
 ``trim``: :func:`workbench.optimize.periodic.trim_beat` of the eagle (its
 defaults: least torque, the cruise speed) and
-:func:`workbench.optimize.periodic.compare_with_annealed` against the
-annealed cruise beat of ``lessons/data/flights/eagle-cruise``; the numbers,
-IPOPT's history and both beats' states (the trim beat's at about 60
-instants, the annealed beat's as the flight saved them) go to
+:func:`workbench.optimize.periodic.compare_with_annealed` against an
+annealed cruise beat of ``lessons/data/flights/eagle-cruise``: of the beats
+the flight flew to their end, the one whose frequency is nearest the
+flight's cruise frequency (:func:`fully_flown_cruise_beat`; a flight's last
+beat stops a quarter of a beat short, at the restart of a next beat that
+never comes). The numbers, IPOPT's history and both beats' states (the trim
+beat's at about 60 instants, the annealed beat's as the flight saved them,
+every 10 ms), with each beat's start and duration, go to
 ``eagle-trim.npz``, which :func:`workbench.viz.optimize.load_trim` reads
 (its docstring lists the arrays).
 
@@ -66,6 +70,25 @@ def optimizers() -> None:
     print("wrote", save_runs(runs, RUNS, note))
 
 
+def fully_flown_cruise_beat(flight) -> int:
+    """The index of the beat nearest the flight's cruise frequency among the beats flown to their end.
+
+    :func:`workbench.optimize.periodic.annealed_cruise_beat` over all beats
+    may pick the last one, which the synthesis commits only up to the next
+    beat's restart (``T + u_T - u_T / 4``, §6), so its saved samples cover
+    three quarters of it.
+    """
+    import numpy
+
+    end = float(flight.trajectory().times[-1])
+    durations = flight.beat_durations
+    complete = numpy.flatnonzero(flight.beat_starts + durations <= end + 1e-9)
+    if not complete.size:
+        raise SystemExit(f"{flight.scenario}: no beat was flown to its end")
+    f_cruise = float(flight.summary["cruise_wingbeat_frequency_hz"])
+    return int(complete[numpy.argmin(numpy.abs(1.0 / durations[complete] - f_cruise))])
+
+
 def trim() -> None:
     import json
 
@@ -87,29 +110,32 @@ def trim() -> None:
     print(f"  Pennycuick 1996: {beat.pennycuick_frequency:.2f} Hz; lift/weight {beat.lift_to_weight:.3f} (periodic), "
           f"{beat.bird_step_lift_to_weight:.3f} (bird's step), {beat.tethered_lift_to_weight:.3f} (tethered); "
           f"E {beat.E:.4g} as the first beat of {beat.scenario}", flush=True)
-    comparison = compare_with_annealed(beat, flight_dir, simulator=sim)
+    flight = as_flight(flight_dir)
+    comparison = compare_with_annealed(beat, flight, beat=fully_flown_cruise_beat(flight), simulator=sim)
     for side in ("trim", "annealed"):
         c = comparison[side]
         print(f"  {side}: {c['frequency_hz']:.2f} Hz, first beat E {c['first_beat']['E']:.4g}, "
               f"{c['first_beat']['power_w_per_kg']:.1f} W/kg, lift/weight {c['first_beat']['lift_to_weight']:.3f}, "
               f"tethered {c['tethered_lift_to_weight']:.3f}", flush=True)
-    flight = as_flight(flight_dir)
     index = int(comparison["annealed_beat"])
-    start = float(flight.beat_starts[index])
-    annealed = flight_segment(flight.trajectory(), start, start + float(flight.beat_durations[index]))
+    start, duration = float(flight.beat_starts[index]), float(flight.beat_durations[index])
+    annealed = flight_segment(flight.trajectory(), start, start + duration)
     rows = numpy.unique(numpy.linspace(0, len(beat.trajectory.times) - 1, 61).round().astype(int))
     numpy.savez_compressed(
         TRIM,
-        format_version=1,
+        format_version=2,
         note=note,
         summary=json.dumps(beat.summary()),
         comparison=json.dumps(comparison),
         names=numpy.array(beat.trajectory.names),
         trim_times=beat.trajectory.times[rows],
         trim_states=beat.trajectory.states[rows],
+        trim_duration=beat.duration,
         annealed_label=f"annealed: eagle-cruise beat {index}",
-        annealed_times=annealed.times,
+        annealed_times=annealed.times - start,
         annealed_states=annealed.states,
+        annealed_start=start,
+        annealed_duration=duration,
         history_values=numpy.asarray(beat.history.values, dtype=float),
         history_wall_times=numpy.asarray(beat.history.wall_times, dtype=float),
     )
