@@ -233,18 +233,154 @@ def test_shooting_app_steps_through_the_iterates():
 # --- the trim beat -----------------------------------------------------------------------------------
 
 
-def test_shipped_trim_beat_against_the_annealed_one():
-    trim = vo.load_trim(TRIM)
-    assert len(trim.trajectories) == 2
+@pytest.fixture(scope="module")
+def trim():
+    return vo.load_trim(TRIM)
+
+
+@pytest.fixture(scope="module")
+def cruise():
+    from workbench.results import as_flight
+
+    return as_flight(DATA.parent / "flights" / "eagle-cruise")
+
+
+def _beat_of(summary):
+    from workbench.wingbeat import WingbeatParams
+
+    names = WingbeatParams.names(symmetric=True)
+    return WingbeatParams.from_vector(np.array([summary["beat"][n] for n in names]), symmetric=True)
+
+
+def test_shipped_trim_beat_against_the_annealed_one(trim):
+    assert len(trim.trajectories) == 2 and set(trim.durations) == set(trim.trajectories)
     for label, traj in trim.trajectories.items():
         assert traj.states.shape[1] == len(traj.names) and len(traj.times) > 10, label
     assert trim.summary["bird"] == "eagle" and trim.comparison["bird"] == "eagle"
     rows = trim.table()
     assert rows[0][0] == "frequency (Hz)" and all(np.isfinite(r[1]) for r in rows if "synthesis judged" not in r[0])
-    assert "trim" in trim.text()
+    assert "trim" in trim.text() and trim.summary["ipopt_status"] in trim.text()
+    assert "make_lesson11_data.py" in trim.note
     assert len(vo.plot_trim_comparison(trim).axes) == 8
-    animation = vo.animate_beats(flight.flight_simulator("eagle", MODE), trim.trajectories, frames=2)
+    animation = vo.animate_beats(flight.flight_simulator("eagle", MODE), trim.trajectories, frames=2, durations=trim.durations)
     assert "<img" in animation.to_jshtml() or "data:image" in animation.to_jshtml()
+
+
+def test_shipped_trim_beat_is_a_converged_periodic_level_beat(trim):
+    s = trim.summary
+    assert s["ipopt_status"] == "Solve_Succeeded" and s["success"], "the lesson presents a converged trim beat"
+    assert s["objective"] == "torque" and s["speed_m_per_s"] == pytest.approx(11.9)  # the eagle file's cruise speed
+    assert s["periodicity_defect"] < 1e-6 and s["continuity_defect"] < 1e-6
+    traj, duration = next(iter(trim.trajectories.values())), next(iter(trim.durations.values()))
+    assert duration == pytest.approx(s["duration_s"], rel=1e-12) == pytest.approx(s["beat"]["uT"], rel=1e-12)
+    assert traj.times[0] == 0.0 and traj.times[-1] == pytest.approx(duration, rel=1e-12)
+    # The saved beat, flown interval after interval from its start, ends where it began, moved by one beat's travel.
+    shift = np.zeros(len(traj.names))
+    shift[traj.names.index("trunk_x")] = s["speed_m_per_s"] * duration
+    assert np.abs(traj.states[-1] - traj.states[0] - shift).max() < 1e-6
+    assert s["lift_to_weight"] == pytest.approx(1.0, abs=1e-3)
+    # At the bird's own 1 ms step instead of u_T / steps it still carries its weight: no flight on integration error.
+    assert s["bird_step_lift_to_weight"] == pytest.approx(1.0, abs=0.05) and s["bird_step_drift_m"] < 0.02
+    values, times = trim.history
+    assert len(values) == s["iterations"] + 1 and np.all(np.diff(times) >= 0)
+    assert values[-1] == pytest.approx(s["objective_value"], rel=1e-6)
+
+
+def test_shipped_annealed_beat_is_a_whole_beat_of_the_cruise_flight(trim, cruise):
+    c = trim.comparison
+    index = c["annealed_beat"]
+    start, duration = float(cruise.beat_starts[index]), float(cruise.beat_durations[index])
+    assert start + duration <= cruise.times[-1] + 1e-9, "the annealed beat was flown to its end"
+    label = list(trim.trajectories)[1]
+    traj = trim.trajectories[label]
+    assert label.endswith(f"beat {index}") and trim.durations[label] == pytest.approx(duration, rel=1e-12)
+    assert c["annealed"]["frequency_hz"] == pytest.approx(1.0 / duration, rel=1e-12)
+    sample = float(np.diff(cruise.times).max())
+    assert -sample < traj.times[0] <= 0.0 and duration <= traj.times[-1] < duration + sample
+    first = int(np.argmin(np.abs(cruise.times - (start + traj.times[0]))))
+    np.testing.assert_array_equal(traj.states[0], cruise.states[first])
+    # Of the beats flown to their end, the one nearest the flight's cruise frequency.
+    complete = [i for i in range(len(cruise.beat_durations)) if cruise.beat_starts[i] + cruise.beat_durations[i] <= cruise.times[-1] + 1e-9]
+    nearest = min(complete, key=lambda i: abs(1.0 / cruise.beat_durations[i] - c["flight_cruise_frequency_hz"]))
+    assert index == nearest
+    assert c["annealed"]["in_flight"]["E"] == pytest.approx(cruise.summary["per_beat"][index]["E"])
+
+
+def test_shipped_trim_numbers_are_the_current_exact_E_of_both_beats(problem, trim, cruise):
+    c = trim.comparison
+    E_trim = problem.objective(_beat_of(trim.summary))[0]
+    E_annealed = problem.objective(cruise.beats()[c["annealed_beat"]])[0]
+    message = "the objective or the simulator changed since the trim beat was made: run python scripts/make_lesson11_data.py trim"
+    assert c["trim"]["first_beat"]["E"] == pytest.approx(E_trim, rel=1e-9) == pytest.approx(trim.summary["E"], rel=1e-9), message
+    assert c["annealed"]["first_beat"]["E"] == pytest.approx(E_annealed, rel=1e-9), message
+    assert c["pennycuick_1996_hz"] == pytest.approx(2.86, abs=0.005)  # Pennycuick 1996 for the eagle file's m, b, S (README)
+
+
+def test_trim_table_and_weighted_terms_read_the_comparison(trim):
+    from workbench.simulate import build
+
+    c, s = trim.comparison, trim.summary
+    rows = {name: (t, a) for name, t, a in trim.table()}
+    assert rows["frequency (Hz)"] == (c["trim"]["frequency_hz"], c["annealed"]["frequency_hz"])
+    assert rows["frequency (Hz)"][0] == pytest.approx(s["frequency_hz"]) == pytest.approx(1.0 / s["duration_s"])
+    assert rows["mean positive joint power (W/kg), in its own flight"] == (s["power_w_per_kg"], c["annealed"]["in_flight"]["power_w_per_kg"])
+    assert rows["lift / weight, in its own flight"][0] == s["lift_to_weight"]
+    assert rows["lift / weight, held level in the stream"] == (c["trim"]["tethered_lift_to_weight"], c["annealed"]["tethered_lift_to_weight"])
+    assert np.isnan(rows["E where the synthesis judged it"][0])
+    weights = build("eagle", mode="numpy").bird.weights
+    terms = trim.weighted_terms(weights)
+    assert list(terms["trim"]) == list(TERMS) and terms["trim"]["E_f"] == pytest.approx(weights.w_f * c["trim"]["first_beat"]["E_f"])
+    for side in ("trim", "annealed"):
+        assert sum(terms[side].values()) == pytest.approx(c[side]["first_beat"]["E"], rel=1e-9), side
+
+
+def test_what_lesson_11_says_about_the_trim_beat(trim, cruise):
+    """Section 5's "what the numbers say" reads these off the data: a regenerated file that changes one must change the text."""
+    from workbench.simulate import build
+
+    c, s = trim.comparison, trim.summary
+    t, a = c["trim"], c["annealed"]
+    assert s["bird_step_drift_m"] < 0.01, "ends millimetres from the periodic beat's end"
+    assert t["frequency_hz"] > a["frequency_hz"] > c["pennycuick_1996_hz"], "both beat faster than Pennycuick's eagle, the trim beat fastest"
+    assert t["first_beat"]["power_w_per_kg"] < a["first_beat"]["power_w_per_kg"], "a fraction of the power as the first beat"
+    assert a["in_flight"]["power_w_per_kg"] > 2.0 * s["power_w_per_kg"], "the annealed beat: more than twice the trim's power in its flight"
+    limits = build("eagle", mode="numpy").bird.limits
+    traj = next(iter(trim.trajectories.values()))
+    sweep, elbow, dihedral = (np.degrees(traj[n]) for n in ("shoulder_sweep_left", "elbow_bend_left", "shoulder_dihedral_left"))
+    assert np.ptp(dihedral) > 30.0 and np.ptp(sweep) < 2.0 and np.ptp(elbow) < 2.0, "it flaps, the sweep and the elbow held"
+    assert sweep.min() > np.degrees(limits.shoulder_sweep[1]) - 1.0, "swept forward (positive sweep, skeleton.py) to the limit"
+    assert elbow.max() < np.degrees(limits.elbow_bend[0]) + 1.0, "the elbow bent to its limit"
+    annealed = cruise.beats()[c["annealed_beat"]].to_vector(symmetric=True)
+    default = build("eagle", mode="numpy").bird.default_wingbeat().to_vector(symmetric=True)
+    assert s["beat"]["u1_u"] < s["beat"]["u1_d"] and annealed[1] > annealed[0] and default[1] > default[0], "u1_u < u1_d for the trim beat alone"
+    terms = trim.weighted_terms(build("eagle", mode="numpy").bird.weights)
+    E_trim, E_annealed = sum(terms["trim"].values()), sum(terms["annealed"].values())
+    assert E_trim > 100 * E_annealed, "by annealing's measure the trim beat is over a hundred times worse"
+    assert terms["trim"]["E_f"] > 0.99 * E_trim and terms["annealed"]["E_f"] < 0.2 * E_annealed, "almost all of that the feather term"
+    rest = {k: v for k, v in terms["trim"].items() if k != "E_f"}
+    assert max(rest, key=rest.get) == "E_r" and rest["E_r"] > 0.5 * sum(rest.values()), "the rest mostly E_r"
+    assert t["tethered_lift_to_weight"] < 1.0 < a["tethered_lift_to_weight"], "held level, the trim beat lifts less than its weight"
+
+
+def test_trim_figure_draws_the_shipped_numbers(trim):
+    c = trim.comparison
+    fig = vo.plot_trim_comparison(trim)
+    frequency, power, lift, E = fig.axes[:4]
+    assert [p.get_height() for p in frequency.patches] == pytest.approx([c["trim"]["frequency_hz"], c["annealed"]["frequency_hz"]])
+    levels = sorted(line.get_ydata()[0] for line in frequency.lines)
+    assert levels == pytest.approx(sorted([c["pennycuick_1996_hz"], c["reference_frequency_hz"]]))
+    trim_power = [c["trim"]["periodic"]["power_w_per_kg"], c["trim"]["first_beat"]["power_w_per_kg"]]
+    assert [p.get_height() for p in power.patches][:2] == pytest.approx(trim_power)
+    assert [p.get_height() for p in E.patches] == pytest.approx([c["trim"]["first_beat"]["E"], c["annealed"]["first_beat"]["E"]])
+    # The joints over the beat, in degrees of the saved states against the fraction of each beat's own duration
+    # (from mid-upstroke, 0, to its end, 1; the annealed beat's samples reach a little past both).
+    dihedral = fig.axes[4]
+    assert len(dihedral.lines) == 2
+    for line, (label, traj) in zip(dihedral.lines, trim.trajectories.items()):
+        x, y = line.get_data()
+        np.testing.assert_allclose(x, traj.times / trim.durations[label], err_msg=label)
+        assert x[0] <= 1e-12 and x[-1] >= 1.0 - 1e-12 and np.all(np.diff(x) > 0), label
+        np.testing.assert_allclose(y, np.degrees(traj["shoulder_dihedral_left"]))
 
 
 def test_load_trim_refuses_other_files(tmp_path):
@@ -254,3 +390,12 @@ def test_load_trim_refuses_other_files(tmp_path):
         vo.load_trim(bad)
     with pytest.raises(ParameterError, match="path"):
         vo.load_trim(tmp_path / "missing.npz")
+
+
+def test_animate_beats_refuses_a_beat_without_its_duration(trim):
+    sim = flight.flight_simulator("eagle", MODE)
+    first = next(iter(trim.trajectories))
+    with pytest.raises(ParameterError, match="durations"):
+        vo.animate_beats(sim, trim.trajectories, frames=2, durations={first: 0.2})
+    with pytest.raises(ParameterError, match="durations"):
+        vo.animate_beats(sim, trim.trajectories, frames=2, durations={label: -1.0 for label in trim.trajectories})

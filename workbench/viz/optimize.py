@@ -1536,8 +1536,8 @@ def explore_shooting(intervals: int = 40, duration: float = 3.0, segments: int =
 # The trim beat: a periodic cruise beat beside an annealed one (lesson 11)
 # =====================================================================================
 
-#: Version of ``eagle-trim.npz`` (``scripts/make_lesson11_data.py trim``).
-TRIM_FORMAT = 1
+#: Version of ``eagle-trim.npz`` (``scripts/make_lesson11_data.py trim``). 2: beat-relative times, each beat's duration.
+TRIM_FORMAT = 2
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -1548,13 +1548,16 @@ class TrimData:
     ``comparison`` :func:`workbench.optimize.periodic.compare_with_annealed`
     (the same measures for both beats), ``trajectories`` both beats over
     one wingbeat (label -> Trajectory: the trim beat's periodic flight, the
-    annealed beat where the synthesis flew it), ``history`` IPOPT's objective
-    at every iteration with its wall time.
+    annealed beat where the synthesis flew it, its saved samples from just
+    before its start to just after its end), their times counted from each
+    beat's start, ``durations`` each beat's duration (label -> s),
+    ``history`` IPOPT's objective at every iteration with its wall time.
     """
 
     summary: dict
     comparison: dict
     trajectories: dict
+    durations: dict
     history: tuple
     note: str
 
@@ -1574,6 +1577,17 @@ class TrimData:
             ("Pennycuick 1996 (Hz)", c["pennycuick_1996_hz"], c["pennycuick_1996_hz"]),
         ]
 
+    def weighted_terms(self, weights) -> dict:
+        """Each beat's ``w_i E_i`` of §5.1 flown as the cruise path's first beat: ``{"trim": {"E_p": ...}, "annealed": {...}}``.
+
+        ``weights``: the bird's :class:`workbench.birds.ObjectiveWeights`
+        (``sim.bird.weights``); the six add up to the comparison's E.
+        """
+        from workbench.objective import TERMS
+
+        factors = {term: float(getattr(weights, "w_" + term[2:])) for term in TERMS}
+        return {side: {term: factors[term] * float(self.comparison[side]["first_beat"][term]) for term in TERMS} for side in ("trim", "annealed")}
+
     def text(self) -> str:
         """The comparison as aligned text lines, with how the trim beat was found."""
         s = self.summary
@@ -1591,8 +1605,10 @@ def load_trim(path) -> TrimData:
 
     The file holds ``format_version``, ``note``, ``summary`` and
     ``comparison`` (JSON strings), ``names`` (the state's names),
-    ``trim_times`` / ``trim_states`` and ``annealed_times`` /
-    ``annealed_states`` (one beat each), ``annealed_label``, and IPOPT's
+    ``trim_times`` / ``trim_states`` / ``trim_duration`` and
+    ``annealed_times`` / ``annealed_states`` / ``annealed_duration`` (one
+    beat each, times from the beat's start, s), ``annealed_start`` (the
+    annealed beat's start in its flight, s), ``annealed_label``, and IPOPT's
     ``history_values`` / ``history_wall_times``.
     """
     from workbench.simulate import Trajectory
@@ -1613,18 +1629,24 @@ def load_trim(path) -> TrimData:
             times, states = numpy.asarray(data[f"{prefix}_times"], dtype=float), numpy.asarray(data[f"{prefix}_states"], dtype=float)
             return Trajectory(times, states, names, numpy.zeros((len(times) - 1, 3)))
 
-        label = f"trim: periodic, least {summary['objective']}"
-        trajectories = {label: trajectory("trim"), str(data["annealed_label"]): trajectory("annealed")}
+        labels = {"trim": f"trim: periodic, least {summary['objective']}", "annealed": str(data["annealed_label"])}
+        trajectories = {label: trajectory(prefix) for prefix, label in labels.items()}
+        durations = {label: float(data[f"{prefix}_duration"]) for prefix, label in labels.items()}
         history = (numpy.asarray(data["history_values"], dtype=float), numpy.asarray(data["history_wall_times"], dtype=float))
-        return TrimData(summary, comparison, trajectories, history, str(data["note"]))
+        return TrimData(summary, comparison, trajectories, durations, history, str(data["note"]))
 
 
 _TRIM_COLOURS = ("tab:green", "tab:blue")
 
 
-def _beat_fraction(trajectory):
+def _beat_fraction(trajectory, duration=None):
+    """Each sample's fraction of its beat: ``t / duration`` (times from the beat's start), or over the trajectory's span."""
     t = numpy.asarray(trajectory.times, dtype=float)
-    return (t - t[0]) / (t[-1] - t[0])
+    return t / duration if duration is not None else (t - t[0]) / (t[-1] - t[0])
+
+
+#: What the trim's history panel is labelled with, per objective (periodic.OBJECTIVES).
+_OBJECTIVE_LABELS = {"torque": "mean Σ τ² (N² m²)", "work": "mean Σ |τ q̇| (W)"}
 
 
 def plot_trim_comparison(data: TrimData):
@@ -1650,7 +1672,8 @@ def plot_trim_comparison(data: TrimData):
     bars(ax, "wingbeat frequency (Hz)", [("beat", t["frequency_hz"], a["frequency_hz"])])
     ax.axhline(c["pennycuick_1996_hz"], color="k", ls="--", lw=1.0, label="Pennycuick 1996")
     ax.axhline(c["reference_frequency_hz"], color="0.5", ls=":", lw=1.0, label="bird file's reference")
-    ax.legend(fontsize=7, loc="lower right")
+    ax.set_ylim(0.0, 1.6 * max(t["frequency_hz"], a["frequency_hz"], c["pennycuick_1996_hz"]))  # room for the legend above the bars
+    ax.legend(fontsize=7, loc="upper center", ncol=2)
     bars(fig.add_subplot(grid[0, 1]), "mean positive joint power (W/kg)",
          [("own flight", t["periodic"]["power_w_per_kg"], a["in_flight"]["power_w_per_kg"]), ("first beat", t["first_beat"]["power_w_per_kg"], a["first_beat"]["power_w_per_kg"])])  # fmt: skip
     ax = fig.add_subplot(grid[0, 2])
@@ -1664,7 +1687,7 @@ def plot_trim_comparison(data: TrimData):
     for k, (dof, name) in enumerate(_ANGLES[:3]):
         ax = fig.add_subplot(grid[1, k])
         for (label, traj), colour in zip(data.trajectories.items(), _TRIM_COLOURS):
-            ax.plot(_beat_fraction(traj), numpy.degrees(traj[dof]), color=colour, lw=1.5, label=label)
+            ax.plot(_beat_fraction(traj, data.durations[label]), numpy.degrees(traj[dof]), color=colour, lw=1.5, label=label)
         ax.set_xlabel("fraction of the beat (from mid-upstroke)")
         ax.set_ylabel(f"left {name} (deg)")
         ax.grid(alpha=0.3)
@@ -1674,19 +1697,39 @@ def plot_trim_comparison(data: TrimData):
     values, times = data.history
     ax.semilogy(numpy.arange(values.size), numpy.abs(values), color=_TRIM_COLOURS[0], lw=1.2)
     ax.set_xlabel("IPOPT iteration")
-    ax.set_ylabel(f"mean Σ τ² ({data.summary['objective']})")
+    ax.set_ylabel(_OBJECTIVE_LABELS.get(data.summary["objective"], data.summary["objective"]))
     ax.set_title(f"the trim solve: {times[-1] / 60 if times.size else 0:.1f} min", fontsize=9)
     ax.grid(alpha=0.3, which="both")
     fig.suptitle(f"{c['bird']}: the periodic trim beat against {labels[1]}", fontsize=10)
     return fig
 
 
-def animate_beats(sim, trajectories: dict, frames: int = 24, interval_ms: float | None = None, dpi: int = 72):
+def _beat_durations(trajectories: dict, durations: dict | None) -> dict:
+    """``durations`` checked against ``trajectories`` (label -> positive s), or each trajectory's span."""
+    if durations is None:
+        return {label: float(traj.times[-1] - traj.times[0]) for label, traj in trajectories.items()}
+
+    def positive(label):
+        try:
+            return float(durations[label]) > 0.0
+        except (KeyError, TypeError, ValueError):
+            return False
+
+    missing = [label for label in trajectories if not positive(label)]
+    if missing:
+        raise ParameterError("durations", missing, "a positive duration (s) for every trajectory's label")
+    return {label: float(durations[label]) for label in trajectories}
+
+
+def animate_beats(sim, trajectories: dict, frames: int = 24, interval_ms: float | None = None, dpi: int = 72, durations: dict | None = None):
     """Beats side by side over one wingbeat, each in a frame that moves with its trunk (a FuncAnimation).
 
     ``trajectories`` maps a label to a one-beat Trajectory; frame ``i``
     shows every beat at the same fraction ``i / (frames - 1)`` of its own
     duration (each from mid-upstroke, §4.3), with its wing tips' paths (Fig. 9).
+    ``durations`` (label -> s, e.g. :attr:`TrimData.durations`): each beat's
+    duration, its trajectory's times then counted from the beat's start;
+    default each trajectory's first to last time.
     Show it with ``IPython.display.HTML(anim.to_jshtml())``.
     """
     from matplotlib.animation import FuncAnimation
@@ -1699,6 +1742,8 @@ def animate_beats(sim, trajectories: dict, frames: int = 24, interval_ms: float 
         raise ParameterError("frames", frames, "an integer of at least 2")
     if not trajectories:
         raise ParameterError("trajectories", trajectories, "a mapping of labels to one-beat Trajectories")
+    given = durations is not None
+    durations = _beat_durations(trajectories, durations)
     n = len(trajectories)
     fig = Figure(figsize=(5.2 * n, 5.0), dpi=dpi, layout="constrained")
     FigureCanvasAgg(fig)
@@ -1707,18 +1752,17 @@ def animate_beats(sim, trajectories: dict, frames: int = 24, interval_ms: float 
     for k, (label, traj) in enumerate(trajectories.items()):
         panel = BirdPosePanel(fig.add_subplot(1, n, k + 1, projection="3d"), extent)
         panel.set_tip_paths(wing_tip_paths(sim, traj))
-        panels.append((label, traj, panel, _beat_fraction(traj)))
+        panels.append((label, traj, panel, _beat_fraction(traj, float(durations[label]) if given else None), float(durations[label])))
     fractions = numpy.linspace(0.0, 1.0, int(frames))
     if interval_ms is None:
-        longest = max(float(traj.times[-1] - traj.times[0]) for traj in trajectories.values())
-        interval_ms = 10 * 1000.0 * longest / (frames - 1)  # ten times slower than the slower beat
+        interval_ms = 10 * 1000.0 * max(float(d) for d in durations.values()) / (frames - 1)  # ten times slower than the slower beat
 
     def draw(i):
         artists = []
-        for label, traj, panel, fraction in panels:
+        for label, traj, panel, fraction, duration in panels:
             k = int(numpy.argmin(numpy.abs(fraction - fractions[i])))
             artists += panel.update(sim, traj, k)
-            panel.ax.set_title(f"{label}\n{fractions[i]:.0%} of its beat ({1.0 / float(traj.times[-1] - traj.times[0]):.2f} Hz)", fontsize=9)
+            panel.ax.set_title(f"{label}\n{fractions[i]:.0%} of its beat ({1.0 / duration:.2f} Hz)", fontsize=9)
         return artists
 
     return FuncAnimation(fig, draw, frames=int(frames), interval=interval_ms)
