@@ -15,7 +15,7 @@ defaults: least torque, the cruise speed) and
 :func:`workbench.optimize.periodic.compare_with_annealed` against an
 annealed cruise beat of ``lessons/data/flights/eagle-cruise``: of the beats
 the flight flew to their end, the one whose frequency is nearest the
-flight's cruise frequency (:func:`fully_flown_cruise_beat`; a flight's last
+flight's cruise frequency (:func:`workbench.optimize.periodic.annealed_cruise_beat`; a flight's last
 beat stops a quarter of a beat short, at the restart of a next beat that
 never comes). The numbers, IPOPT's history and both beats' states (the trim
 beat's at about 60 instants, the annealed beat's as the flight saved them,
@@ -70,25 +70,6 @@ def optimizers() -> None:
     print("wrote", save_runs(runs, RUNS, note))
 
 
-def fully_flown_cruise_beat(flight) -> int:
-    """The index of the beat nearest the flight's cruise frequency among the beats flown to their end.
-
-    :func:`workbench.optimize.periodic.annealed_cruise_beat` over all beats
-    may pick the last one, which the synthesis commits only up to the next
-    beat's restart (``T + u_T - u_T / 4``, §6), so its saved samples cover
-    three quarters of it.
-    """
-    import numpy
-
-    end = float(flight.trajectory().times[-1])
-    durations = flight.beat_durations
-    complete = numpy.flatnonzero(flight.beat_starts + durations <= end + 1e-9)
-    if not complete.size:
-        raise SystemExit(f"{flight.scenario}: no beat was flown to its end")
-    f_cruise = float(flight.summary["cruise_wingbeat_frequency_hz"])
-    return int(complete[numpy.argmin(numpy.abs(1.0 / durations[complete] - f_cruise))])
-
-
 def trim() -> None:
     import json
 
@@ -111,7 +92,7 @@ def trim() -> None:
           f"{beat.bird_step_lift_to_weight:.3f} (bird's step), {beat.tethered_lift_to_weight:.3f} (tethered); "
           f"E {beat.E:.4g} as the first beat of {beat.scenario}", flush=True)
     flight = as_flight(flight_dir)
-    comparison = compare_with_annealed(beat, flight, beat=fully_flown_cruise_beat(flight), simulator=sim)
+    comparison = compare_with_annealed(beat, flight, simulator=sim)
     for side in ("trim", "annealed"):
         c = comparison[side]
         print(f"  {side}: {c['frequency_hz']:.2f} Hz, first beat E {c['first_beat']['E']:.4g}, "

@@ -273,4 +273,8 @@ def test_the_annealed_cruise_beat_is_the_median_cruise_beat():
     flight = load(FLIGHTS / "eagle-cruise")
     i = annealed_cruise_beat(flight)
     f = 1 / flight.beat_durations
-    assert abs(f[i] - flight.summary["cruise_wingbeat_frequency_hz"]) == np.abs(f - flight.summary["cruise_wingbeat_frequency_hz"]).min()
+    flown = f[:-1]  # the last beat is committed only up to the next restart (§6)
+    assert i < len(f) - 1
+    assert abs(f[i] - flight.summary["cruise_wingbeat_frequency_hz"]) == np.abs(flown - flight.summary["cruise_wingbeat_frequency_hz"]).min()
+    end = float(flight.trajectory().times[-1])
+    assert flight.beat_starts[-1] + flight.beat_durations[-1] > end  # so the last one really was cut short

@@ -892,20 +892,25 @@ def _result(sim, mirror, interval, beat, w, z_knots, steps, knots, objective, sp
 
 
 def annealed_cruise_beat(flight) -> int:
-    """The index of a flight's cruise beat: the beat whose frequency is nearest the flight's cruise frequency.
+    """The index of a flight's cruise beat: among the beats flown to their end, the one whose frequency is nearest the flight's cruise frequency.
 
     The cruise frequency is the median over the beats flown near the path's
     top speed on straight, level stretches (:func:`workbench.results.cruise_frequency`),
-    so this is the median cruise beat. ``flight``: anything :func:`workbench.results.as_flight` takes.
+    so this is the median cruise beat. The last beat is left out: the
+    synthesis commits it only up to the next beat's restart
+    (``T + u_T - u_T / 4``, §6), so its samples cover three quarters of it.
+    ``flight``: anything :func:`workbench.results.as_flight` takes.
     """
     from workbench.results import as_flight
 
     flight = as_flight(flight)
     durations = flight.beat_durations
-    if not len(durations):
-        raise ParameterError("flight", flight.scenario, "a flight with at least one beat")
+    end = float(flight.trajectory().times[-1])
+    complete = _numpy.flatnonzero(flight.beat_starts + durations <= end + 1e-9)
+    if not complete.size:
+        raise ParameterError("flight", flight.scenario, "a flight with at least one beat flown to its end")
     f_cruise = float(flight.summary["cruise_wingbeat_frequency_hz"])
-    return int(_numpy.argmin(_numpy.abs(1.0 / durations - f_cruise)))
+    return int(complete[_numpy.argmin(_numpy.abs(1.0 / durations[complete] - f_cruise))])
 
 
 def _first_beat_metrics(problem, beat: WingbeatParams, weight: float, mass: float) -> dict:
