@@ -8,6 +8,7 @@ traced step as the compiled fast path, equal to the last bit
 from __future__ import annotations
 
 import re
+from pathlib import Path
 
 import matplotlib
 
@@ -222,3 +223,28 @@ def test_bad_input_raises_typed_errors(sim, trajectory, beat):
         flight.link_forces(sim, other)  # a trajectory of another bird's simulator
     with pytest.raises(BirdFileError):
         flight.explore_wingbeat("no-such-bird", mode=MODE)
+
+
+# --- a beat the synthesis chose (lesson 07) -------------------------------------------------------
+
+FLIGHTS = Path(__file__).resolve().parents[1] / "lessons" / "data" / "flights"
+
+
+def test_the_shipped_cruise_beat_is_the_flights_first_beat_and_flies(sim, trajectory):
+    from workbench.results import load
+
+    chosen = flight.shipped_cruise_beat("eagle", FLIGHTS)
+    np.testing.assert_array_equal(chosen.to_vector(), load(FLIGHTS / "eagle-cruise").beat_params[0])
+    flown = flight.flight_forces(sim, sim.simulate(chosen, flight.start_on_pattern(sim, chosen)))
+    default = flight.flight_forces(sim, trajectory)
+    # What lesson 07 says of it: it carries the weight and pushes forward, where the default beat pushes the bird down.
+    assert 0.9 < flown.lift_to_weight < 1.1, flown.lift_to_weight
+    assert flown.mean_drag < 0.0 < default.mean_drag
+    assert default.lift_to_weight < 0.0
+
+
+def test_a_bird_without_a_shipped_cruise_flight_is_told_how_to_make_one(tmp_path):
+    with pytest.raises(ParameterError, match="workbench fly raven --path raven-cruise"):
+        flight.shipped_cruise_beat("raven", FLIGHTS)
+    with pytest.raises(ParameterError, match="bird_name"):
+        flight.shipped_cruise_beat("eagle", tmp_path)

@@ -10,6 +10,8 @@ A :class:`workbench.simulate.Trajectory` of one beat, seen four ways:
 * :func:`plot_aero_forces` -- the aerodynamic force (§4.4) over the beat:
   the whole bird's lift and drag against its weight, then per link and
   per feather.
+* :func:`shipped_cruise_beat` -- the first beat the synthesis chose in a
+  shipped cruise flight, to set beside the bird's default beat.
 * :func:`plot_bird_pose` and :func:`animate_wingbeat` -- the bird (bones and
   vane segments) at one instant, and as an animation over the beat, with
   the wing-tip paths of Figure 9.
@@ -1103,6 +1105,32 @@ def flight_simulator(bird="eagle", mode=None):
 def start_on_pattern(sim, beat, speed=None):
     """Initial state for one beat: cruise speed (or ``speed``), joints on the beat's targets at its start."""
     return sim.initial_state(speed=speed, angles=wb.targets(beat, 0.0, sim.bird.limits).q)
+
+
+def shipped_cruise_beat(bird_name: str, directory) -> wb.WingbeatParams:
+    """The first wingbeat the synthesis chose (§5.2, §6) in a shipped ``<bird>-cruise`` flight under ``directory``.
+
+    That beat was annealed from the state :func:`start_on_pattern` gives (the
+    cruise speed, the joints on the beat's start), so simulated from there it
+    is the beat the synthesis flew: a beat that carries the bird, beside the
+    bird's default one. ``directory``: a folder of flights such as
+    ``lessons/data/flights``. A bird without such a flight gets a
+    :class:`ParameterError` that says how to make one.
+    """
+    from pathlib import Path
+
+    from workbench.results import load
+
+    folder = Path(directory) / f"{bird_name}-cruise"
+    if not (folder / "summary.json").is_file():
+        raise ParameterError(
+            "bird_name", bird_name,
+            f"a bird with a shipped cruise flight in {folder.parent} (make one with: workbench fly {bird_name} --path {bird_name}-cruise --out {folder})",
+        )  # fmt: skip
+    flight = load(folder)
+    if not len(flight.beat_params):
+        raise ParameterError("directory", str(folder), "a flight with at least one beat")
+    return wb.WingbeatParams.from_vector(flight.beat_params[0])
 
 
 def _slider_label(name):
