@@ -10,7 +10,10 @@ paper's 1000 iterations per beat. Printed per optimizer: the exact E of each
 beat (§5.1), the sum, evaluations (with gradient), the wall time (the first
 run of a gradient method includes its compilation, once per bird: printed
 apart), the time to reach annealing's E on the first beat, and the distance
-from the path after the last beat. The machine's load moves the times by
+from the path after the last beat. The time to reach annealing's E is read
+off each optimizer's history, which holds the E it minimizes (IPOPT's is
+smooth); for IPOPT it is also measured on the exact E (:func:`exact_reach`).
+The machine's load moves the times by
 tens of percent: compare figures from one run.
 """
 
@@ -49,12 +52,37 @@ def compare(bird: str, path: str, beats: int, iterations: int, optimizers) -> di
     c = comparison.compare_optimizers(bird, f"{bird}-{path}", beats=beats, iterations=iterations, optimizers=optimizers, simulator=sim)
     table = c.table()
     target = c.flights["anneal"].beats[0].value if "anneal" in c.flights and c.flights["anneal"].beats else None
+    if target is not None and "ipopt" in optimizers:
+        table["ipopt"]["first_beat_exact_reach"] = exact_reach(bird, path, target)
     for name, row in table.items():
         row["first_run_with_compile_s"] = warm.get(name)
         first = c.flights[name].beats[0] if c.flights[name].beats else None
         row["first_beat_time_to_anneal_E_s"] = time_to_reach(first, target) if first is not None and target is not None else None
         row["first_beat_anneal_time_s"] = float(c.flights["anneal"].beats[0].history_wall_times[-1]) if target is not None else None
     return table
+
+
+def exact_reach(bird: str, path: str, target: float, budgets=(1, 2, 3, 4, 6, 8, 12, 16, 24, 30)) -> dict:
+    """Wall time for IPOPT to reach ``target`` (annealing's E of the first beat) on the EXACT E.
+
+    The optimizers' histories record the E they minimize, which for IPOPT is
+    the smooth one (:class:`workbench.objective.Smoothing`): a time read off
+    it compares two measures. Here IPOPT runs again on the first beat with a
+    growing iteration budget, each result judged as the synthesis judges it
+    (the exact E of the numpy rollout), and the first budget whose result
+    reaches ``target`` gives the time (judging included; compiled libraries
+    already loaded). None: not within the default 30 iterations.
+    """
+    from workbench.optimize import Ipopt
+
+    problem = synthesis.first_beat_problem(simulator(bird), f"{bird}-{path}")
+    for budget in budgets:
+        started = time.perf_counter()
+        result = Ipopt(iterations=budget, passes=1).optimize(problem)
+        elapsed = time.perf_counter() - started
+        if result.value <= target:
+            return {"iterations": budget, "time_s": elapsed, "E": result.value}
+    return {"iterations": None, "time_s": None, "E": result.value}
 
 
 def landing_end(optimizers) -> dict:
@@ -93,8 +121,13 @@ def main(argv=None) -> int:
                         f"  {name:9s} E {' '.join(f'{e:8.3g}' for e in row['E'])}  sum {sum(row['E']):8.3g}  {row['evaluations']:5d} evals "
                         f"({row['gradient_evaluations']} grad)  {row['optimization_time_s']:6.1f} s"
                         + (f"  (first run with compile {row['first_run_with_compile_s']:.0f} s)" if row["first_run_with_compile_s"] else "")
-                        + f"  annealing's E on beat 0 after {'never' if reach is None else f'{reach:.1f} s'}  off the path {row['deviation_m']:.2f} m"
+                        + f"  annealing's E on beat 0 after {'never' if reach is None else f'{reach:.1f} s'}"
+                        + (f" (annealing's beat 0: {row['first_beat_anneal_time_s']:.1f} s)" if row["first_beat_anneal_time_s"] is not None else "")
+                        + f"  off the path {row['deviation_m']:.2f} m"
                     )
+                    if "first_beat_exact_reach" in row:
+                        r = row["first_beat_exact_reach"]
+                        print(f"  {'':9s} on the exact E: annealing's E on beat 0 " + ("not within 30 IPOPT iterations" if r["time_s"] is None else f"after {r['iterations']} IPOPT iterations, {r['time_s']:.1f} s"))
     if args.landing_end:
         results["eagle-landing to its end"] = landing_end(optimizers)
         if not args.json:
