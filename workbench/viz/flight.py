@@ -1110,10 +1110,11 @@ def start_on_pattern(sim, beat, speed=None):
 def shipped_cruise_beat(bird_name: str, directory) -> wb.WingbeatParams:
     """The first wingbeat the synthesis chose (§5.2, §6) in a shipped ``<bird>-cruise`` flight under ``directory``.
 
-    That beat was annealed from the state :func:`start_on_pattern` gives (the
-    cruise speed, the joints on the beat's start), so simulated from there it
-    is the beat the synthesis flew: a beat that carries the bird, beside the
-    bird's default one. ``directory``: a folder of flights such as
+    That beat was annealed from nearly the state :func:`start_on_pattern`
+    gives: level at the cruise speed, the joints on the beat's first pose (the
+    synthesis also starts them at the pattern's rates,
+    :func:`workbench.synthesis.initial_flight_state`). Simulated from there it
+    is a beat that carries the bird, to set beside the bird's default one. ``directory``: a folder of flights such as
     ``lessons/data/flights``. A bird without such a flight gets a
     :class:`ParameterError` that says how to make one.
     """
