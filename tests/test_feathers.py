@@ -345,3 +345,76 @@ def test_explicit_step_resolves_the_feather_law(model):
         assert bird.time_step / rp.bend_time_constant <= 0.1 + 1e-12
         if rp.twist_time_constant is not None:
             assert bird.time_step / rp.twist_time_constant <= 0.1 + 1e-12
+
+
+# --- NoFeathers: the model without aerodynamic surfaces (FeatherModelProtocol) --------------
+
+
+class _OneStateFeathers:
+    """A NoFeathers subclass with one feather state (tests only): the base traces whatever wrenches gives."""
+
+    @staticmethod
+    def make(skeleton):
+        from workbench.feathers import NoFeathers
+
+        class OneState(NoFeathers):
+            n_states = 1
+            state_names = ("flap.bend_1",)
+            feather_names = ("flap",)
+
+            def wrenches(self, q, v, tail_spread, feather_state, wind_w):
+                # trunk force (v_x, 2 s, 0), moment 0; rate 3 f - w_z (numpy and CasADi alike)
+                if ca.SX in {type(a) for a in (q, v, tail_spread, feather_state, wind_w)}:
+                    rows = [ca.horzcat(v[0], 2 * tail_spread, 0, 0, 0, 0)] + [ca.SX.zeros(1, 6)] * (self.n_bodies - 1)
+                    return ca.vertcat(*rows), 3 * feather_state[0] - wind_w[2]
+                f = numpy.zeros((self.n_bodies, 6))
+                f[0, :2] = v[0], 2 * tail_spread
+                return f, numpy.array([3 * feather_state[0] - wind_w[2]])
+
+        return OneState(skeleton)
+
+
+def test_no_feathers_gives_no_states_and_no_force():
+    from workbench.feathers import FeatherModelProtocol, NoFeathers
+
+    sk = build_skeleton("sparrow")
+    model = NoFeathers(sk)
+    assert isinstance(model, FeatherModelProtocol)
+    assert repr(model) == "NoFeathers('sparrow')"
+    assert model.n_states == 0 and model.state_names == () and model.feather_names == ()
+    assert model.n_bodies == sk.tree.n_bodies
+    assert model.initial_state().shape == (0,)
+    q, v = numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS))), dtype=float), numpy.ones(sk.nv)
+    wind = numpy.array([-3.0, 1.0, 2.0])
+    f, rate = model.wrenches(q, v, 0.4, numpy.zeros(0), wind)
+    assert f.shape == (sk.tree.n_bodies, 6) and not f.any() and rate.shape == (0,)
+    f, rate, stiffness = model.evaluate(q, v, 0.4, numpy.zeros(0), wind)
+    assert f.shape == (sk.tree.n_bodies, 6) and not f.any() and rate.shape == (0,) and stiffness.shape == (0,)
+    assert model.backward_speeds(q, v, 0.4, numpy.zeros(0), wind).shape == (0,)
+    f_s, rate_s = model.wrenches(ca.SX.sym("q", sk.nq), ca.SX.sym("v", sk.nv), ca.SX.sym("s"), ca.SX.sym("f", 0), ca.SX.sym("w", 3))
+    assert isinstance(f_s, ca.SX) and f_s.shape == (sk.tree.n_bodies, 6) and rate_s.shape == (0, 1)
+    fn = model.casadi_function()
+    assert fn is model.casadi_function()  # built once
+    assert fn.name() == "feather_wrenches"
+    assert fn.name_in() == ["q", "v", "tail_spread", "feather_state", "wind_w"]
+    assert fn.name_out() == ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"]
+    out = fn(q, v, 0.4, numpy.zeros(0), wind)
+    assert out[0].shape == (sk.tree.n_bodies, 6) and not numpy.asarray(out[0]).any()
+    assert out[1].shape == (0, 1) and out[2].shape == (0, 1) and out[3].shape == (1, 1) and float(out[3]) == 0.0
+
+
+def test_a_no_feathers_subclass_is_traced_and_evaluated_through_its_wrenches():
+    sk = build_skeleton("sparrow")
+    model = _OneStateFeathers.make(sk)
+    assert model.initial_state().shape == (1,) and not model.initial_state().any()
+    q = numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS))), dtype=float)
+    v = numpy.arange(sk.nv, dtype=float) + 1.5
+    wind = numpy.array([0.0, 0.0, 0.25])
+    f, rate, stiffness = model.evaluate(q, v, 0.4, numpy.array([2.0]), wind)
+    assert f[0, 0] == 1.5 and f[0, 1] == 0.8 and not f[1:].any()
+    assert rate.tolist() == [5.75] and stiffness.tolist() == [0.0]
+    assert model.backward_speeds(q, v, 0.4, numpy.array([2.0]), wind).tolist() == [0.0]
+    f_c, rate_c, stiff_c, b2 = model.casadi_function()(q, v, 0.4, 2.0, wind)
+    numpy.testing.assert_array_equal(numpy.asarray(f_c), f)
+    assert rate_c.shape == (1, 1) and float(rate_c) == 5.75
+    assert stiff_c.shape == (1, 1) and float(stiff_c) == 0.0 and float(b2) == 0.0
