@@ -121,6 +121,77 @@ def test_numpy_and_casadi_agree(model):
         assert numpy.abs(numpy.asarray(r_ca).ravel() - r_np).max() <= 1e-12 * scale_r
 
 
+def _state_args(model, seed):
+    """Keyword arguments of evaluate / wrenches / backward_speeds: a random pose, motion, feather state and wind."""
+    sk = model.skeleton
+    rng = numpy.random.default_rng(seed)
+    q = _pose(model, seed=seed)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / numpy.linalg.norm(quat)
+    v = rng.normal(size=sk.nv)
+    v[0] -= 8.0
+    return dict(q=q, v=v, tail_spread=rng.uniform(0.2, 1.0), feather_state=rng.normal(scale=0.05, size=model.n_states), wind_w=rng.normal(scale=3.0, size=3))
+
+
+def _symbol_like(name, value):
+    return ca.SX.sym(name) if numpy.ndim(value) == 0 else ca.SX.sym(name, numpy.size(value))
+
+
+@pytest.mark.parametrize("symbolic", ["q", "v", "tail_spread", "feather_state", "wind_w"])
+def test_evaluate_traces_when_any_one_input_is_symbolic(model, symbolic):
+    """One CasADi argument (the rest numpy) makes evaluate trace: three CasADi outputs with the numpy path's numbers."""
+    args = _state_args(model, seed=4)
+    f_np, rate_np, stiffness_np = model.evaluate(**args)
+    sym = _symbol_like(symbolic, args[symbolic])
+    out = model.evaluate(**dict(args, **{symbolic: sym}))
+    assert len(out) == 3 and all(isinstance(o, ca.SX) for o in out), [type(o) for o in out]
+    f_ca, rate_ca, stiffness_ca = ca.Function("evaluate", [sym], list(out))(args[symbolic])
+    scale_f, scale_r = max(1.0, numpy.abs(f_np).max()), max(1.0, numpy.abs(rate_np).max())
+    assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
+    assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
+    numpy.testing.assert_allclose(numpy.asarray(stiffness_ca).ravel(), stiffness_np, rtol=1e-12)
+    assert numpy.all(stiffness_np > 0)
+
+
+def test_numpy_columns_are_read_as_flat_vectors(model):
+    """Every numpy entry point flattens its vectors: (n, 1) columns give what (n,) vectors give."""
+    args = _state_args(model, seed=6)
+    cols = {k: (a if k == "tail_spread" else numpy.reshape(a, (-1, 1))) for k, a in args.items()}
+    for flat, col in zip(model.evaluate(**args), model.evaluate(**cols)):
+        numpy.testing.assert_array_equal(col, flat)
+    numpy.testing.assert_array_equal(model.backward_speeds(**cols), model.backward_speeds(**args))
+    geometry_flat = model.geometry(args["q"], args["tail_spread"], args["feather_state"])
+    geometry_col = model.geometry(cols["q"], cols["tail_spread"], cols["feather_state"])
+    for name, want in geometry_flat.corners.items():
+        numpy.testing.assert_array_equal(geometry_col.corners[name], want, err_msg=name)
+    loads_flat, loads_col = model.segment_loads(**args), model.segment_loads(**cols)
+    for name, want in loads_flat.items():
+        for field in ("centres", "lift", "drag", "angle_of_attack"):
+            numpy.testing.assert_array_equal(getattr(loads_col[name], field), getattr(want, field), err_msg=f"{name}.{field}")
+
+
+def test_backward_speed_is_the_end_segment_speed_along_its_shaft(model):
+    """§5.1's b_j, by hand: a translating bird (no rotation, joints at rest) in still air moves every point at V,
+    so b_j = max(V · s_j, 0), s_j the unit shaft of feather j's end segment from :meth:`FeatherModel.geometry`."""
+    sk = model.skeleton
+    q, spread = _pose(model), 0.5
+    x = numpy.random.default_rng(2).normal(scale=0.1, size=model.n_states)
+    shafts = model.geometry(q, spread, x).shafts
+    ends = numpy.concatenate([shafts[g.name][:, -1] - shafts[g.name][:, -2] for g in model.groups])
+    ends /= numpy.linalg.norm(ends, axis=1, keepdims=True)
+    for V in ([-6.0, 1.0, -2.0], [9.0, -3.0, 4.0], [0.5, 7.0, 0.0]):
+        v = numpy.zeros(sk.nv)
+        v[:3] = V  # identity trunk orientation: trunk frame = world
+        want = numpy.maximum(ends @ numpy.array(V), 0.0)
+        got = model.backward_speeds(q, v, spread, x, numpy.zeros(3))
+        assert got.dtype == float and got.shape == (len(model.feather_names),)
+        numpy.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+        assert (want > 0).any() and (want == 0).any()  # both branches of the max
+        # the compiled step's fourth output is the largest b_j²
+        b2 = model.casadi_function()(q, v, spread, x, numpy.zeros(3))[3]
+        assert float(b2) == pytest.approx(want.max() ** 2, rel=1e-10)
+
+
 def test_segment_loads_add_up_to_the_wrenches(model):
     """segment_loads (world, per segment) rotated back and summed per link is wrenches' f_ext."""
     from workbench.dynamics import forward_kinematics
@@ -197,6 +268,46 @@ def test_spread_wing_area_and_span_match_reference(model):
     assert g.span() == pytest.approx(bird.reference.span, rel=0.10)
     for key, s in g.scales.items():
         assert 0.0 < s <= 1.0, key
+
+
+def test_segment_corners_are_rectangles_of_the_bird_files_lengths_and_widths(model):
+    """§4: each vane segment is a flat rectangle, l/K along the (bent) shaft and the feather's width across,
+    with ``outer_vane_fraction`` of the width (primaries; half for the others) on the outer side of the shaft."""
+    q = _pose(model, seed=9)
+    x = numpy.random.default_rng(9).normal(scale=0.1, size=model.n_states)
+    g_all = model.geometry(q, 0.7, x)
+    K = model.segments
+    for g in model.groups:
+        rp = model.bird.feathers.row(g.row)
+        length, width = numpy.array(rp.lengths)[:, None] / K, numpy.array(rp.widths)[:, None]
+        outer = rp.outer_vane_fraction if g.row == "primaries" else 0.5
+        c = g_all.corners[g.name]  # (F, K, 4, 3): root-outer, tip-outer, tip-inner, root-inner
+        shaft = g_all.shafts[g.name]  # (F, K + 1, 3)
+        norm = lambda a: numpy.linalg.norm(a, axis=-1)  # noqa: E731
+        for a, b, want in ((1, 0, length), (2, 3, length), (0, 3, width), (1, 2, width)):
+            numpy.testing.assert_allclose(norm(c[:, :, a] - c[:, :, b]), numpy.broadcast_to(want, (g.count, K)), rtol=1e-12, err_msg=f"{g.name} {a}-{b}")
+        numpy.testing.assert_allclose(c[:, :, 1] - c[:, :, 0], c[:, :, 2] - c[:, :, 3], atol=1e-14)
+        assert numpy.abs(numpy.einsum("fki,fki->fk", c[:, :, 1] - c[:, :, 0], c[:, :, 3] - c[:, :, 0])).max() < 1e-14
+        numpy.testing.assert_allclose(norm(c[:, :, 0] - shaft[:, :-1]), numpy.broadcast_to(outer * width, (g.count, K)), rtol=1e-12)
+        numpy.testing.assert_allclose(norm(c[:, :, 1] - shaft[:, 1:]), numpy.broadcast_to(outer * width, (g.count, K)), rtol=1e-12)
+        numpy.testing.assert_allclose(norm(c[:, :, 3] - shaft[:, :-1]), numpy.broadcast_to((1 - outer) * width, (g.count, K)), rtol=1e-12)
+
+
+def test_span_is_the_wings_extent_even_where_the_spread_tail_is_wider(model):
+    """Wings raised to the dihedral limit and folded, the tail fully spread: the tail is wider than the wings
+    there, and span() still measures the wings' corners only (the tail is no part of the span)."""
+    lim = model.bird.limits
+    angles = numpy.zeros(len(CONTROLLED_DOFS))
+    for side in ("left", "right"):
+        angles[CONTROLLED_DOFS.index(f"shoulder_dihedral_{side}")] = lim.shoulder_dihedral[1]
+        angles[CONTROLLED_DOFS.index(f"elbow_bend_{side}")] = lim.elbow_bend[0]
+        angles[CONTROLLED_DOFS.index(f"wrist_bend_{side}")] = lim.wrist_bend[0]
+    q = numpy.asarray(model.skeleton.configuration(angles), dtype=float)
+    g = model.geometry(q, lim.tail_spread[1], model.initial_state())
+    extent = lambda names: numpy.ptp(numpy.concatenate([g.corners[n][..., 1].ravel() for n in names]))  # noqa: E731
+    wings = extent([f"{row}_{side}" for row in ("primaries", "secondaries") for side in ("left", "right")])
+    assert extent(["rectrices_left", "rectrices_right"]) > 1.1 * wings
+    assert g.span() == pytest.approx(wings, rel=1e-12)
 
 
 def test_folding_fans_feathers_in_and_shrinks_the_wing(model):
@@ -330,6 +441,22 @@ def test_gliding_lift_rises_with_the_angle_and_carries_the_weight_below_stall(mo
     assert ratios[-4] < 0.1 < 0.9 < ratios[6] < 3.0, ratios  # zero lift near -4° (cl = 0 at -5°)
 
 
+def test_feather_jacobian_matches_central_differences_of_the_rates(model):
+    """feather_jacobian (exact, CasADi) against central differences of the numpy rates, at a moving bird in wind."""
+    args = _state_args(model, seed=12)
+    J = model.feather_jacobian(**args)
+    assert J.shape == (model.n_states, model.n_states)
+    twist = [i for i, n in enumerate(model.state_names) if n.endswith(".twist")]
+    h = 1e-6
+    for i in (0, twist[0], model.n_states - 1):
+        step = numpy.zeros(model.n_states)
+        step[i] = h
+        plus = model.wrenches(**dict(args, feather_state=args["feather_state"] + step))[1]
+        minus = model.wrenches(**dict(args, feather_state=args["feather_state"] - step))[1]
+        column = (plus - minus) / (2 * h)
+        numpy.testing.assert_allclose(J[:, i], column, rtol=1e-5, atol=1e-5 * numpy.abs(column).max(), err_msg=model.state_names[i])
+
+
 def test_explicit_step_resolves_the_feather_law(model):
     """dt times the spectral radius of d(rate)/d(state) at the cruise equilibrium is well below 1."""
     bird = model.bird
@@ -363,13 +490,13 @@ class _OneStateFeathers:
             feather_names = ("flap",)
 
             def wrenches(self, q, v, tail_spread, feather_state, wind_w):
-                # trunk force (v_x, 2 s, 0), moment 0; rate 3 f - w_z (numpy and CasADi alike)
+                # trunk force (v_x, 2 s, q_z), moment 0; rate 3 f - w_z (numpy and CasADi alike)
                 if ca.SX in {type(a) for a in (q, v, tail_spread, feather_state, wind_w)}:
-                    rows = [ca.horzcat(v[0], 2 * tail_spread, 0, 0, 0, 0)] + [ca.SX.zeros(1, 6)] * (self.n_bodies - 1)
+                    rows = [ca.horzcat(v[0], 2 * tail_spread, q[2], 0, 0, 0)] + [ca.SX.zeros(1, 6)] * (self.n_bodies - 1)
                     return ca.vertcat(*rows), 3 * feather_state[0] - wind_w[2]
                 f = numpy.zeros((self.n_bodies, 6))
-                f[0, :2] = v[0], 2 * tail_spread
-                return f, numpy.array([3 * feather_state[0] - wind_w[2]])
+                f[0, :3] = v[0], 2 * tail_spread, q[2]
+                return f, numpy.array([[3 * feather_state[0] - wind_w[2]]])  # a column: evaluate flattens it
 
         return OneState(skeleton)
 
@@ -403,15 +530,27 @@ def test_no_feathers_gives_no_states_and_no_force():
     assert out[1].shape == (0, 1) and out[2].shape == (0, 1) and out[3].shape == (1, 1) and float(out[3]) == 0.0
 
 
+@pytest.mark.parametrize("symbolic", ["q", "v", "tail_spread", "feather_state", "wind_w"])
+def test_no_feathers_traces_when_any_one_input_is_symbolic(symbolic):
+    from workbench.feathers import NoFeathers
+
+    sk = build_skeleton("sparrow")
+    model = NoFeathers(sk)
+    args = dict(q=numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS))), dtype=float), v=numpy.ones(sk.nv), tail_spread=0.4, feather_state=numpy.zeros(0), wind_w=numpy.array([-3.0, 1.0, 2.0]))
+    f, rate = model.wrenches(**dict(args, **{symbolic: _symbol_like(symbolic, args[symbolic])}))
+    assert isinstance(f, ca.SX) and isinstance(rate, ca.SX), (type(f), type(rate))
+    assert f.shape == (sk.tree.n_bodies, 6) and rate.shape == (0, 1) and f.is_zero()
+
+
 def test_a_no_feathers_subclass_is_traced_and_evaluated_through_its_wrenches():
     sk = build_skeleton("sparrow")
     model = _OneStateFeathers.make(sk)
     assert model.initial_state().shape == (1,) and not model.initial_state().any()
-    q = numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS))), dtype=float)
+    q = numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS)), position=(0.0, 0.0, 0.75)), dtype=float)
     v = numpy.arange(sk.nv, dtype=float) + 1.5
     wind = numpy.array([0.0, 0.0, 0.25])
     f, rate, stiffness = model.evaluate(q, v, 0.4, numpy.array([2.0]), wind)
-    assert f[0, 0] == 1.5 and f[0, 1] == 0.8 and not f[1:].any()
+    assert f[0, 0] == 1.5 and f[0, 1] == 0.8 and f[0, 2] == 0.75 and not f[1:].any()
     assert rate.tolist() == [5.75] and stiffness.tolist() == [0.0]
     assert model.backward_speeds(q, v, 0.4, numpy.array([2.0]), wind).tolist() == [0.0]
     f_c, rate_c, stiff_c, b2 = model.casadi_function()(q, v, 0.4, 2.0, wind)
