@@ -91,6 +91,18 @@ def test_interface_shapes(model):
     assert model.n_segments == 2 * (p + s) * K + r * K
 
 
+def test_feather_names_are_the_state_names_feathers_and_the_casadi_function_is_named(model):
+    """One name per feather, numbered from 1 like the state names; casadi_function's names are the protocol's."""
+    from_states = tuple(dict.fromkeys(n.split(".")[0] for n in model.state_names))
+    assert model.feather_names == from_states
+    assert model.feather_names[0] == "primary_1_left" and "rectrix_1_right" in model.feather_names
+    fn = model.casadi_function()
+    assert fn is model.casadi_function()  # built once
+    assert fn.name() == "feather_wrenches"
+    assert fn.name_in() == ["q", "v", "tail_spread", "feather_state", "wind_w"]
+    assert fn.name_out() == ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"]
+
+
 def test_feather_counts(model):
     p, s, r = COUNTS[model.bird.name]
     assert dict(model.feather_count) == {"primaries": p, "secondaries": s, "rectrices": r}
