@@ -108,6 +108,8 @@ def test_feather_counts(model):
     assert dict(model.feather_count) == {"primaries": p, "secondaries": s, "rectrices": r}
     K = model.bird.feathers.segments
     assert dict(model.segment_count) == {"primaries": p * K, "secondaries": s * K, "rectrices": r * K}
+    name = model.bird.name
+    assert repr(model) == f"FeatherModel({name!r}: primaries {p}, secondaries {s}, rectrices {r}; {model.n_segments} segments, {model.n_states} states)"
 
 
 def test_numpy_and_casadi_agree(model):
@@ -537,6 +539,7 @@ def test_no_feathers_gives_no_states_and_no_force():
     assert fn.name() == "feather_wrenches"
     assert fn.name_in() == ["q", "v", "tail_spread", "feather_state", "wind_w"]
     assert fn.name_out() == ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"]
+    assert [fn.size_in(i) for i in range(5)] == [(sk.nq, 1), (sk.nv, 1), (1, 1), (0, 1), (3, 1)]
     out = fn(q, v, 0.4, numpy.zeros(0), wind)
     assert out[0].shape == (sk.tree.n_bodies, 6) and not numpy.asarray(out[0]).any()
     assert out[1].shape == (0, 1) and out[2].shape == (0, 1) and out[3].shape == (1, 1) and float(out[3]) == 0.0
