@@ -7,6 +7,7 @@ equilibria and the explicit-integration bound of the feather law.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -322,6 +323,34 @@ def test_span_is_the_wings_extent_even_where_the_spread_tail_is_wider(model):
     wings = extent([f"{row}_{side}" for row in ("primaries", "secondaries") for side in ("left", "right")])
     assert extent(["rectrices_left", "rectrices_right"]) > 1.1 * wings
     assert g.span() == pytest.approx(wings, rel=1e-12)
+
+
+def test_build_feathers_from_a_bundled_name_builds_its_own_skeleton():
+    by_name = build_feathers("sparrow")
+    assert by_name.bird.name == "sparrow" and by_name.skeleton.bird.name == "sparrow"
+    given = build_feathers(load_bird("sparrow"), build_skeleton("sparrow"))
+    assert by_name.state_names == given.state_names
+    args = _state_args(given, seed=1)
+    for a, b in zip(by_name.evaluate(**args), given.evaluate(**args)):
+        numpy.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("count", [1, 2, 3])
+def test_a_row_of_one_two_or_three_feathers_runs_from_the_first_to_the_last_root_and_angle(count):
+    """The bird file gives (first, last) per wing row, the rest evenly between; a single feather takes the first."""
+    bird = load_bird("sparrow")
+    rp = bird.feathers.secondaries
+    row = dataclasses.replace(rp, count=count, lengths=rp.lengths[:count], widths=rp.widths[:count])
+    bird = dataclasses.replace(bird, feathers=dataclasses.replace(bird.feathers, secondaries=row))
+    model = build_feathers(bird)
+    assert model.feather_count["secondaries"] == count
+    between = lambda pair: {1: [pair[0]], 2: list(pair), 3: [pair[0], 0.5 * (pair[0] + pair[1]), pair[1]]}[count]  # noqa: E731
+    L1, L2 = bird.skeleton.forearm_1.length, bird.skeleton.forearm_2.length
+    g = next(g for g in model.groups if g.name == "secondaries_left")
+    # roots along the ulna from the elbow, in forearm_2's frame (origin mid-ulna)
+    numpy.testing.assert_allclose(g.roots[:, 1], [-L1 + f * (L1 + L2) for f in between(rp.root_fraction)], rtol=1e-12)
+    for got, pair in ((g.fan_a, rp.fan_folded), (g.fan_b, rp.fan_spread), (g.inc_a, rp.incidence_folded), (g.inc_b, rp.incidence_spread)):
+        numpy.testing.assert_allclose(got, between(pair), rtol=1e-12, atol=1e-15)
 
 
 def test_folding_fans_feathers_in_and_shrinks_the_wing(model):
