@@ -443,6 +443,9 @@ def test_neutral_state(skeleton):
     assert state.tail_spread == skeleton.q_lo[CONTROLLED.index("tail_spread")]
     # By name or Bird as well as by Skeleton.
     assert numpy.array_equal(neutral_state(skeleton.bird.name).q, neutral_state(skeleton.bird).q)
+    # The defaults: at rest at the origin.
+    rest = neutral_state(skeleton)
+    assert not rest.v.any() and numpy.array_equal(rest.q[:7], [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])
 
 
 def test_configuration_round_trip(skeleton):
@@ -677,6 +680,10 @@ def test_pd_analysis_at_a_given_pose(skeleton):
     Minv = numpy.linalg.inv(M)
     A = numpy.block([[numpy.zeros((20, 20)), numpy.eye(20)], [-Minv @ K, -Minv @ D]])
     assert skeleton.pd_spectral_radius(q) == pytest.approx(numpy.abs(numpy.linalg.eigvals(A)).max(), rel=1e-9)
+    # the default pose of the analysis is the neutral one
+    neutral = neutral_state(skeleton).q
+    assert skeleton.pd_spectral_radius() == pytest.approx(skeleton.pd_spectral_radius(neutral), rel=1e-12)
+    numpy.testing.assert_allclose(skeleton.joint_inertias(), skeleton.joint_inertias(neutral), rtol=1e-12)
 
 
 def test_wrong_lengths_are_named(skeleton):
@@ -686,5 +693,5 @@ def test_wrong_lengths_are_named(skeleton):
         (lambda: skeleton.pd_torques(q, numpy.zeros(20), numpy.zeros(14), numpy.zeros(15)), "q_star"),
         (lambda: skeleton.pd_torques(q, numpy.zeros(20), numpy.zeros(15), numpy.zeros(16)), "qdot_star"),
     ):
-        with pytest.raises(ParameterError, match=name):
+        with pytest.raises(ParameterError, match=rf"^{name}\.shape = "):
             call()
