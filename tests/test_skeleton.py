@@ -364,6 +364,12 @@ def test_joint_limits_follow_controlled_dofs(skeleton):
     for i, dof in enumerate(CONTROLLED):
         assert (skeleton.q_lo[i], skeleton.q_hi[i]) == getattr(limits, wingbeat.joint_drive(dof).limit_field)
     assert numpy.all(skeleton.q_lo < skeleton.q_hi)
+    # the gains and limits are read-only: a skeleton is shared by the simulators built on it
+    for name in ("k1", "k2", "q_lo", "q_hi"):
+        array = getattr(skeleton, name)
+        assert not array.flags.writeable, name
+        with pytest.raises(ValueError):
+            array[0] = 1.0
 
 
 def test_pd_frequencies_suit_the_time_step(skeleton):
