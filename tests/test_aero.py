@@ -287,6 +287,21 @@ def test_directions_are_unit_perpendicular_and_lift_is_dorsal():
     numpy.testing.assert_allclose(sx_drag, drag, atol=1e-12)
 
 
+def test_lift_direction_is_zero_within_rounding_of_parallel_and_a_unit_vector_beyond():
+    """l = 0 where v ∥ n: |d × n̂| below 1e-12 (rounding of a parallel pair) counts as parallel; 1e-9 does not."""
+    n = numpy.array([0.3, -0.4, 0.5])
+    n_hat = n / numpy.linalg.norm(n)
+    across = numpy.cross(n_hat, [1.0, 0.0, 0.0])
+    across /= numpy.linalg.norm(across)
+    for angle, parallel in ((1e-13, True), (3e-13, True), (1e-9, False)):
+        v = -7.0 * (math.cos(angle) * n_hat + math.sin(angle) * across)
+        lift, _ = aero.lift_drag_directions(v, n)
+        if parallel:
+            numpy.testing.assert_array_equal(lift, 0.0)
+        else:
+            assert numpy.linalg.norm(lift) == pytest.approx(1.0, abs=1e-12)
+
+
 def test_degenerate_directions_are_zero_not_nan():
     v = numpy.array([[0.0, 0, 0], [0, 0, -5.0], [0, 0, 2.0]])
     n = numpy.array([[0.0, 0, 1], [0, 0, 1], [0, 0, 1]])
@@ -438,8 +453,13 @@ def test_polygon_area_by_hand_2d_3d_and_casadi():
 def test_polygon_area_rejects_bad_shapes():
     with pytest.raises(ParameterError, match="at least 3"):
         aero.polygon_area([[0, 0], [1, 1.0]])
-    with pytest.raises(ParameterError, match=r"\(K, 2\) or \(K, 3\)"):
+    with pytest.raises(ParameterError, match=r"^vertices\.shape = .*\(K, 2\) or \(K, 3\)"):
         aero.polygon_area(numpy.zeros((4, 4)))
+    # wing_area names the argument that is wrong
+    with pytest.raises(ParameterError, match=r"^roots\.shape = "):
+        aero.wing_area(numpy.zeros((3, 4)), TIPS)
+    with pytest.raises(ParameterError, match=r"^tips\.shape = "):
+        aero.wing_area(ROOTS, numpy.zeros(3))
 
 
 # Three feathers, roots on the x axis 1 m apart, tips 2, 2 and 3 m out:
@@ -484,8 +504,18 @@ def test_overlap_scale_errors():
         aero.overlap_scale(ROOTS, numpy.c_[TIPS, numpy.zeros(3)], SEGMENT_AREAS)
     with pytest.raises(ParameterError, match="positive sum"):
         aero.overlap_scale(ROOTS, TIPS, numpy.zeros(4))
-    with pytest.raises(ParameterError, match=">= 0"):
+    with pytest.raises(ParameterError, match=r"^segment_areas = .*>= 0"):
         aero.overlap_scale(ROOTS, TIPS, [2.0, -1.0])
+
+
+def test_overlap_scale_takes_a_list_of_casadi_and_numeric_segment_areas():
+    """A list of areas, some of them CasADi symbols: s = a_p / Σ a_i with the symbols' values."""
+    a = casadi.SX.sym("a")
+    s = aero.overlap_scale(ROOTS, TIPS, [a, 2.0, 3.0])
+    assert isinstance(s, casadi.SX)
+    value = float(casadi.Function("s", [a], [s])(1.5))
+    assert value == pytest.approx(aero.wing_area(ROOTS, TIPS) / 6.5, rel=1e-14)
+    assert value == pytest.approx(aero.overlap_scale(ROOTS, TIPS, [1.5, 2.0, 3.0]), rel=1e-14)
 
 
 # --- figures and the widget (workbench.viz.aero) ------------------------------------------------
