@@ -425,7 +425,7 @@ def test_total_force_is_the_sum_over_segments():
 def test_bad_force_parameters_are_rejected(field, value):
     v, n = pitched_wing(0.1)
     args = dict(v_air=v, n=n, area=0.01, scale=1.0, rho=AIR_DENSITY, cl=EAGLE_CL, cd=EAGLE_CD) | {field: value}
-    with pytest.raises(ParameterError, match=field):
+    with pytest.raises(ParameterError, match=rf"^{field} = "):
         aero.segment_forces(**args)
 
 
