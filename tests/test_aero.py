@@ -103,6 +103,19 @@ def test_curve_matches_scipy_pchip(points):
     numpy.testing.assert_allclose(slope, oracle.derivative()(deg) / RAD, atol=1e-10, err_msg="derivative per radian")
 
 
+def test_end_slopes_use_the_end_intervals_own_widths():
+    """Unevenly spaced end knots (30° then 60°, 10° then 80°) where PCHIP's three-point end formula is not clipped:
+    the curve and its slope match scipy's PCHIP, which weighs each end interval by its own width."""
+    points = [(-90, 0.0), (-60, 0.9), (0, 1.2), (10, 1.25), (90, 2.0)]
+    curve = CoefficientCurve(points)
+    oracle = PchipInterpolator([p[0] for p in points], [p[1] for p in points])
+    deg = numpy.array([-89.0, -80.0, -70.0, -61.0, 11.0, 40.0, 80.0, 89.0])
+    got = assert_evaluators_agree(curve, numpy.radians(deg))
+    numpy.testing.assert_allclose(got, oracle(deg), atol=1e-12)
+    slope = assert_evaluators_agree(curve.derivative, numpy.radians([-90.0, 90.0]))
+    numpy.testing.assert_allclose(slope, oracle.derivative()([-90.0, 90.0]) / RAD, rtol=1e-12)
+
+
 @pytest.mark.parametrize("points", ALL_POINTS)
 def test_curve_stays_between_neighbouring_points(points):
     """Extrema lie at the points: between two points the curve stays within their values."""
