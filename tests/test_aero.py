@@ -103,6 +103,14 @@ def test_curve_matches_scipy_pchip(points):
     numpy.testing.assert_allclose(slope, oracle.derivative()(deg) / RAD, atol=1e-10, err_msg="derivative per radian")
 
 
+def test_curves_take_lists_of_angles_like_arrays():
+    angles = [-0.5, 0.0, 0.1, 1.2]
+    for f in (EAGLE_CL, EAGLE_CL.derivative, EAGLE_CD, EAGLE_CD.derivative):
+        got = f(angles)
+        assert isinstance(got, numpy.ndarray) and got.shape == (4,)
+        numpy.testing.assert_array_equal(got, f(numpy.array(angles)))
+
+
 def test_end_slopes_use_the_end_intervals_own_widths():
     """Unevenly spaced end knots (30° then 60°, 10° then 80°) where PCHIP's three-point end formula is not clipped:
     the curve and its slope match scipy's PCHIP, which weighs each end interval by its own width."""
