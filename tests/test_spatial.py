@@ -8,12 +8,15 @@ identities (Ch. 2) checked numerically: ``X* = X^{-T}``, ``crf(m) = -crm(m)^T``,
 
 from __future__ import annotations
 
+import math
+
 import casadi
 import numpy
 import pytest
 from scipy.spatial.transform import Rotation
 
 from workbench import spatial as sp
+from workbench.errors import ParameterError
 
 RNG = numpy.random.default_rng(7)
 
@@ -135,3 +138,30 @@ def test_spatial_inertia_gives_the_momentum_about_the_origin():
     numpy.testing.assert_allclose(h[:3], mass * v_com, rtol=1e-12)
     numpy.testing.assert_allclose(h[3:], Ic @ w + numpy.cross(com, mass * v_com), rtol=1e-12)
     numpy.testing.assert_allclose(I, I.T, atol=1e-14)
+
+
+def test_quat_exp_on_both_sides_of_its_series_branch_against_the_exact_half_angle():
+    """exp(phi / 2) = (sin(θ/2)/θ phi, cos(θ/2)): against scipy at moderate angles, and to within two ulps of
+    math.sin / math.cos just below the series threshold θ² = 1e-12, where the series' terms θ²/48, θ²/8 show."""
+    direction = numpy.array([0.48, -0.6, 0.64])
+    for theta in (1e-5, 0.3, 0.9):
+        phi = theta * direction
+        want = Rotation.from_rotvec(phi).as_quat()
+        numpy.testing.assert_allclose(sp.quat_exp(phi), want, rtol=1e-14, atol=1e-16)
+        numpy.testing.assert_allclose(evaluate(sp.quat_exp, phi).ravel(), want, rtol=1e-14, atol=1e-16)
+    for theta2 in (5e-13, 9e-13, 9.99e-13):
+        theta = math.sqrt(theta2)
+        phi = theta * direction
+        want = numpy.r_[math.sin(0.5 * theta) / theta * phi, math.cos(0.5 * theta)]
+        numpy.testing.assert_allclose(sp.quat_exp(phi), want, rtol=4e-16, atol=0)
+
+
+def test_rotation_matrices_of_a_batch_match_scipy():
+    quats = numpy.array([unit_quat() for _ in range(6)])
+    want = Rotation.from_quat(quats).as_matrix()
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats), want, atol=1e-15)
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats.reshape(2, 3, 4)), want.reshape(2, 3, 3, 3), atol=1e-15)
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats[0]), want[0], atol=1e-15)
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats[0].tolist()), want[0], atol=1e-15)
+    with pytest.raises(ParameterError, match=r"^quats\.shape = "):
+        sp.rotation_matrices(numpy.zeros((3, 5)))
