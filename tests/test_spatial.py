@@ -9,6 +9,7 @@ identities (Ch. 2) checked numerically: ``X* = X^{-T}``, ``crf(m) = -crm(m)^T``,
 from __future__ import annotations
 
 import math
+import warnings
 
 import casadi
 import numpy
@@ -165,3 +166,43 @@ def test_rotation_matrices_of_a_batch_match_scipy():
     numpy.testing.assert_allclose(sp.rotation_matrices(quats[0].tolist()), want[0], atol=1e-15)
     with pytest.raises(ParameterError, match=r"^quats\.shape = "):
         sp.rotation_matrices(numpy.zeros((3, 5)))
+
+
+def test_a_numpy_operand_beside_a_casadi_one_takes_the_casadi_path():
+    """solve, quat_multiply and outer with one CasADi operand trace in CasADi (never numpy's functions on CasADi
+    values, which casadi 3.7 only tolerates with a FutureWarning) and give numpy's numbers."""
+    A, b = vec(9).reshape(3, 3) + 3 * numpy.eye(3), vec(3)
+    qa, qb = unit_quat(), unit_quat()
+    cases = [  # (function, numeric operands, which operand is symbolic)
+        (sp.solve, (A, b), 0),
+        (sp.solve, (A, b), 1),
+        (sp.quat_multiply, (qa, qb), 0),
+        (sp.quat_multiply, (qa, qb), 1),
+        (sp.outer, (b, vec(4)), 1),  # (a CasADi first operand beside a numpy second is not supported)
+    ]
+    for fun, numeric, k in cases:
+        want = fun(*numeric)
+        sym = casadi.SX.sym("s", *numpy.shape(numeric[k])) if numpy.ndim(numeric[k]) == 2 else casadi.SX.sym("s", numpy.size(numeric[k]))
+        args = list(numeric)
+        args[k] = sym
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", FutureWarning)
+            out = fun(*args)
+        assert isinstance(out, casadi.SX), (fun.__name__, k, type(out))
+        got = numpy.array(casadi.Function("f", [sym], [out])(numeric[k]))
+        numpy.testing.assert_allclose(got.reshape(numpy.shape(want)), want, rtol=1e-12, atol=1e-14, err_msg=f"{fun.__name__} symbolic operand {k}")
+
+
+def test_rotation_to_quat_of_many_random_rotations_and_of_a_scaled_one():
+    """The quaternion with w >= 0 of scipy's matrix, for rotations in every octant of (x, y, z) signs; a matrix
+    1e-6 off a rotation (uniformly scaled, as drift leaves it) still gives a unit quaternion of that rotation."""
+    rng = numpy.random.default_rng(11)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q *= numpy.sign(q[3]) / numpy.linalg.norm(q)
+        numpy.testing.assert_allclose(sp.rotation_to_quat(Rotation.from_quat(q).as_matrix()), q, atol=1e-12)
+    q = unit_quat() * 1.0
+    q *= numpy.sign(q[3])
+    got = sp.rotation_to_quat((1.0 + 1e-6) * Rotation.from_quat(q).as_matrix())
+    assert numpy.linalg.norm(got) == pytest.approx(1.0, abs=1e-15)
+    numpy.testing.assert_allclose(got, q, atol=1e-6)
