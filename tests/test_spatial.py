@@ -206,3 +206,33 @@ def test_rotation_to_quat_of_many_random_rotations_and_of_a_scaled_one():
     got = sp.rotation_to_quat((1.0 + 1e-6) * Rotation.from_quat(q).as_matrix())
     assert numpy.linalg.norm(got) == pytest.approx(1.0, abs=1e-15)
     numpy.testing.assert_allclose(got, q, atol=1e-6)
+
+
+def test_mm_with_one_casadi_operand_reads_1d_numpy_as_numpy_does():
+    """mm: a 1-D numpy operand is a row on the left and a column on the right, beside a CasADi one as in numpy."""
+    A, B, x = vec(9).reshape(3, 3), vec(12).reshape(3, 4), vec(3)
+    for a, b, k in ((x, A, 1), (A, x, 0), (A, B, 1), (A, B, 0)):
+        want = a @ b
+        sym = casadi.SX.sym("s", *numpy.shape((a, b)[k]))
+        args = [a, b]
+        args[k] = sym
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", FutureWarning)
+            out = sp.mm(*args)
+        got = numpy.array(casadi.Function("f", [sym], [out])((a, b)[k]))
+        numpy.testing.assert_allclose(got.reshape(want.shape), want, rtol=1e-13, atol=1e-14)
+    numpy.testing.assert_array_equal(sp.mm(A, x), A @ x)
+    numpy.testing.assert_array_equal(sp.mm([[1.0, 2.0], [3.0, 4.0]], numpy.array([1.0, -1.0])), [-1.0, -1.0])
+
+
+def test_column_vectors_are_read_like_flat_ones():
+    """skew, quat_exp and quat_multiply take a numpy (n, 1) column like an (n,) vector."""
+    v, q, r = vec(3), unit_quat(), unit_quat()
+    col = lambda a: a.reshape(-1, 1)  # noqa: E731
+    for got, want in (
+        (sp.skew(col(v)), sp.skew(v)),
+        (sp.quat_exp(col(v)), sp.quat_exp(v)),
+        (sp.quat_multiply(col(q), col(r)), sp.quat_multiply(q, r)),
+    ):
+        assert numpy.shape(got) == numpy.shape(want)
+        numpy.testing.assert_array_equal(got, want)
