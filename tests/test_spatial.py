@@ -236,3 +236,8 @@ def test_column_vectors_are_read_like_flat_ones():
     ):
         assert numpy.shape(got) == numpy.shape(want)
         numpy.testing.assert_array_equal(got, want)
+
+
+def test_block_reads_a_1d_block_as_a_column_and_a_float_as_1_by_1():
+    got = sp.block([[numpy.eye(2), numpy.array([5.0, 6.0])], [None, 7.0]])
+    numpy.testing.assert_array_equal(got, [[1.0, 0.0, 5.0], [0.0, 1.0, 6.0], [0.0, 0.0, 7.0]])
