@@ -227,6 +227,60 @@ def test_integrate_configuration_matches_pinocchio(pin):
         assert_rel(integrate_configuration(q, v, dt), pin.integrate(model, q, v * dt), 1e-12, f"integrate dt={dt}")
 
 
+@pytest.mark.parametrize("theta", [9e-11 ** 0.5, 0.5, 1.3])
+def test_integrate_configuration_on_both_sides_of_its_series_branch_matches_pinocchio(pin, theta):
+    """The trunk's SE(3) exponential at rotation angles below (θ² < 1e-10: the series) and above the branch,
+    with a 1 m translation so the series' (1 - cos θ)/θ² and (θ - sin θ)/θ³ terms show, against Pinocchio."""
+    tree = bird_like_tree()
+    model = to_pinocchio(pin, tree)
+    q, v, _, _ = random_state(tree, 8)
+    dt = 0.01
+    v[3:6] = numpy.array([0.48, -0.6, 0.64]) * theta / dt
+    v[0:3] = numpy.array([60.0, -30.0, 70.0]) / 100.0 / dt  # |v dt| about 1 m
+    assert_rel(integrate_configuration(q, v, dt), pin.integrate(model, q, v * dt), 2e-15, f"integrate theta={theta}")
+
+
+def test_integrate_configuration_renormalises_the_quaternion(pin):
+    tree = bird_like_tree()
+    q, v, _, _ = random_state(tree, 9)
+    q[3:7] *= 1.001  # drifted off the unit sphere
+    got = integrate_configuration(q, v, 0.01)
+    assert numpy.linalg.norm(got[3:7]) == pytest.approx(1.0, abs=1e-15)
+    unit = q.copy()
+    unit[3:7] /= numpy.linalg.norm(unit[3:7])
+    numpy.testing.assert_allclose(got, integrate_configuration(unit, v, 0.01), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["bird", "random1"])
+def test_spatial_momentum_matches_pinocchios_centroidal_momentum_moved_to_the_origin(pin, name):
+    """[L; H_origin] = [h_G.linear; h_G.angular + c x h_G.linear] (Pinocchio's momentum about the COM c); zero at rest."""
+    tree = TREES[name]()
+    model = to_pinocchio(pin, tree)
+    data = model.createData()
+    q, v, _, _ = random_state(tree, 12, speed=2.0)
+    hg = pin.computeCentroidalMomentum(model, data, q, v)
+    c = data.com[0]
+    want = numpy.concatenate([hg.linear, hg.angular + numpy.cross(c, hg.linear)])
+    assert_rel(spatial_momentum(tree, q, v), want, 1e-10, "spatial momentum")
+    assert not numpy.asarray(spatial_momentum(tree, q, numpy.zeros(tree.nv))).any()
+
+
+def test_bad_sizes_name_the_argument():
+    tree = bird_like_tree()
+    q, v, _, _ = random_state(tree, 1)
+    for call, name in (
+        (lambda: inverse_dynamics(tree, q[:-1], v, v), "q"),
+        (lambda: inverse_dynamics(tree, q, v[:-1], v), "v"),
+        (lambda: inverse_dynamics(tree, q, v, v[:-1]), "vdot"),
+        (lambda: kinetic_energy(tree, q[:-1], v), "q"),
+        (lambda: kinetic_energy(tree, q, v[:-1]), "v"),
+        (lambda: spatial_momentum(tree, q[:-1], v), "q"),
+        (lambda: spatial_momentum(tree, q, v[:-1]), "v"),
+    ):
+        with pytest.raises(ParameterError, match=rf"^{name}\.shape = "):
+            call()
+
+
 # --- numpy and CasADi: one equation set, two evaluators ------------------------------
 
 
