@@ -521,3 +521,40 @@ def test_external_forces_as_a_list_with_casadi_entries_and_gaps():
     got = numpy.array(casadi.Function("fd", [sym], [out])(f[5])).ravel()
     numpy.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
     assert neutral_configuration(tree)[6] == 1.0 and numpy.all(neutral_configuration(tree)[[3, 4, 5]] == 0.0)
+
+
+def test_a_casadi_armature_gives_the_numeric_armatures_accelerations():
+    """A symbolic armature (a symbolic step length makes stable PD's armature symbolic) traces the same v̇."""
+    tree, q, v, tau, rng = _eagle_state(13)
+    a = rng.uniform(1e-4, 1e-3, tree.n_joints)
+    sym = casadi.SX.sym("a", tree.n_joints)
+    out = forward_dynamics(tree, q, v, tau, armature=sym)
+    got = numpy.array(casadi.Function("fd", [sym], [out])(a)).ravel()
+    want = forward_dynamics(tree, q, v, tau, armature=a)
+    numpy.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+    assert not numpy.allclose(want, forward_dynamics(tree, q, v, tau), rtol=1e-6)  # the armature matters here
+    numpy.testing.assert_array_equal(forward_dynamics(tree, q, v, tau, armature=a.reshape(-1, 1)), want)
+    with pytest.raises(ParameterError, match="^armature"):
+        forward_dynamics(tree, q, v, tau, armature=casadi.SX.sym("a", tree.n_joints - 1))
+
+
+def test_rk4_step_matches_a_tight_dop853_solution_to_fifth_order():
+    """One RK4 step (dt = 0.5 ms: the random tree's accelerations reach 5e4) against scipy's DOP853 at rtol 1e-12 on the same ODE, dq/dt = configuration_derivative,
+    dv/dt = forward_dynamics, with torques, external forces and a custom gravity; halving dt cuts the error ~32x."""
+    from scipy.integrate import solve_ivp
+
+    tree = bird_like_tree()
+    q, v, tau, f_ext = random_state(tree, 21)
+    gravity = (0.4, -0.2, -9.0)
+
+    def rhs(_, y):
+        return numpy.concatenate([configuration_derivative(y[: tree.nq], y[tree.nq :]), forward_dynamics(tree, y[: tree.nq], y[tree.nq :], tau, f_ext, gravity)])
+
+    errors = []
+    for dt in (5e-4, 2.5e-4):
+        ref = solve_ivp(rhs, (0.0, dt), numpy.concatenate([q, v]), method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+        ref[3:7] /= numpy.linalg.norm(ref[3:7])
+        q1, v1 = rk4_step(tree, q, v, tau, dt, f_ext, gravity)
+        errors.append(numpy.abs(numpy.concatenate([q1, v1]) - ref).max())
+    assert errors[0] < 1e-4, errors
+    assert errors[0] / errors[1] > 16.0, errors  # fifth-order local error: 2^5 = 32
