@@ -276,6 +276,7 @@ def test_bad_sizes_name_the_argument():
         (lambda: kinetic_energy(tree, q, v[:-1]), "v"),
         (lambda: spatial_momentum(tree, q[:-1], v), "q"),
         (lambda: spatial_momentum(tree, q, v[:-1]), "v"),
+        (lambda: forward_kinematics(tree, q[:-1]), "q"),
     ):
         with pytest.raises(ParameterError, match=rf"^{name}\.shape = "):
             call()
