@@ -559,3 +559,55 @@ def test_rk4_step_matches_a_tight_dop853_solution_to_fifth_order():
         errors.append(numpy.abs(numpy.concatenate([q1, v1]) - ref).max())
     assert errors[0] < 1e-4, errors
     assert errors[0] / errors[1] > 16.0, errors  # fifth-order local error: 2^5 = 32
+
+
+_UNIT_INERTIA = ((0.02, 0.0, 0.0), (0.0, 0.03, 0.0), (0.0, 0.0, 0.04))
+
+
+def test_bodies_store_plain_floats_and_tuples_and_the_tree_its_frozen_transforms():
+    from workbench.spatial import motion_transform
+
+    body = Body("link", 0, 2, com=numpy.array([0.1, 0.0, 0.0]), inertia=numpy.array(_UNIT_INERTIA), translation=[0.0, 0.2, 0.0])
+    assert type(body.mass) is float and body.mass == 2.0
+    assert all(type(row) is tuple for row in body.inertia) and all(isinstance(x, float) for row in body.inertia for x in row)
+    assert body.inertia == _UNIT_INERTIA
+    assert body.com == (0.1, 0.0, 0.0) and hash(body) == hash(Body("link", 0, 2.0, com=(0.1, 0.0, 0.0), inertia=_UNIT_INERTIA, translation=(0.0, 0.2, 0.0)))
+    tree = bird_like_tree()
+    assert isinstance(tree.bodies, tuple) and len(tree.bodies) == tree.n_bodies
+    for b, X in zip(tree.bodies, tree.X_tree):
+        numpy.testing.assert_array_equal(X, motion_transform(numpy.array(b.rotation), numpy.array(b.translation)))
+        assert not X.flags.writeable
+    assert not tree.I[1].flags.writeable
+
+
+def _two_bodies(trunk=None, child=None):
+    trunk = trunk or Body("trunk", -1, 1.0, inertia=_UNIT_INERTIA)
+    return [trunk, child or Body("child", 0, 0.5, inertia=_UNIT_INERTIA, translation=(0.0, 0.3, 0.0))]
+
+
+def test_tree_validation_at_its_tolerances():
+    """What the tree accepts and rejects, at the 1e-9 tolerances of its checks."""
+    # the trunk's axis is ignored
+    ArticulatedTree(_two_bodies(trunk=Body("trunk", -1, 1.0, inertia=_UNIT_INERTIA, axis=(0.0, 0.0, 0.0))))
+    # a joint rotation 5e-9 off orthonormal is rejected (tolerance 1e-9, tighter than allclose's default)
+    R = numpy.eye(3)
+    R[0, 1] = 5e-9
+    with pytest.raises(ParameterError, match=r"rotation"):
+        ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=_UNIT_INERTIA, rotation=R)))
+    # an inertia 1.5e-9 off symmetric is rejected (atol 1e-9 max(1, |J|))
+    J = numpy.array(_UNIT_INERTIA)
+    J[0, 1] = J[1, 0] = 0.01
+    J[0, 1] += 1.5e-9  # an absolute tolerance: no relative slack on the 0.01
+    with pytest.raises(ParameterError, match=r"symmetric"):
+        ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=J)))
+    # a massless body must have no inertia at all, and the bodies after it are still checked
+    with pytest.raises(ParameterError, match=r"zero inertia"):
+        ArticulatedTree(_two_bodies(child=Body("child", 0, 0.0, inertia=numpy.diag([0.5, 0.5, 0.5]))))
+    bad_after = _two_bodies(child=Body("child", 0, 0.0)) + [Body("grandchild", 1, 0.5, inertia=numpy.diag([0.01, 0.01, 0.05]))]
+    with pytest.raises(ParameterError, match=r"triangle inequality"):
+        ArticulatedTree(bad_after)
+    # principal moments at the triangle limit within 1e-9 relative are accepted
+    ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=numpy.diag([1.0, 1.0, 2.0 * (1 + 0.5e-9)]))))
+    # mass only at the end of a chain, or only below a massless trunk, is enough
+    ArticulatedTree(_two_bodies(child=Body("child", 0, 0.0)) + [Body("tip", 1, 0.5, inertia=_UNIT_INERTIA)])
+    ArticulatedTree(_two_bodies(trunk=Body("trunk", -1, 0.0)))
