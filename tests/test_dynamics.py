@@ -600,6 +600,10 @@ def test_tree_validation_at_its_tolerances():
     J[0, 1] += 1.5e-9  # an absolute tolerance: no relative slack on the 0.01
     with pytest.raises(ParameterError, match=r"symmetric"):
         ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=J)))
+    # the symmetry tolerance grows with a large inertia: 5e-9 off on a 10 kg m^2 body is accepted
+    J = numpy.diag([10.0, 10.0, 15.0])
+    J[0, 1] = 5e-9
+    ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=J)))
     # a massless body must have no inertia at all, and the bodies after it are still checked
     with pytest.raises(ParameterError, match=r"zero inertia"):
         ArticulatedTree(_two_bodies(child=Body("child", 0, 0.0, inertia=numpy.diag([0.5, 0.5, 0.5]))))
@@ -611,3 +615,12 @@ def test_tree_validation_at_its_tolerances():
     # mass only at the end of a chain, or only below a massless trunk, is enough
     ArticulatedTree(_two_bodies(child=Body("child", 0, 0.0)) + [Body("tip", 1, 0.5, inertia=_UNIT_INERTIA)])
     ArticulatedTree(_two_bodies(trunk=Body("trunk", -1, 0.0)))
+
+
+def test_columns_and_lists_of_numpy_rows_read_like_flat_arrays():
+    tree = bird_like_tree()
+    q, v, tau, f_ext = random_state(tree, 14)
+    want = forward_dynamics(tree, q, v, tau, f_ext)
+    got = forward_dynamics(tree, q.reshape(-1, 1), v.reshape(-1, 1), tau.reshape(-1, 1), [row for row in f_ext])
+    assert isinstance(got, numpy.ndarray) and got.shape == want.shape
+    numpy.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
