@@ -325,6 +325,34 @@ def test_span_is_the_wings_extent_even_where_the_spread_tail_is_wider(model):
     assert g.span() == pytest.approx(wings, rel=1e-12)
 
 
+def test_a_uniform_pressure_bends_every_segment_and_twists_every_primary_alike(model):
+    """§4's stiffness scaling, checked by its purpose: under a uniform pressure p on the vanes the moment about
+    segment j's root is p w (K - j)² h² / 2 (the outboard load p w (K - j) h at half its length), the twist torque
+    lever · p w l; divided by the stiffnesses built from the bird file, every bend angle of a row is the same,
+    and so is every primary's twist; the row's largest feather's tip segment has the file's k0."""
+    K = model.segments
+    for g in model.groups:
+        rp = model.bird.feathers.row(g.row)
+        h = g.lengths / K
+        outboard = (K - numpy.arange(K))[None, :] * h[:, None]
+        angles = 0.5 * g.widths[:, None] * outboard**2 / g.k
+        numpy.testing.assert_allclose(angles, angles.flat[0], rtol=1e-12, err_msg=g.name)
+        assert g.k[:, -1].max() == pytest.approx(rp.bend_stiffness, rel=1e-12)
+        if g.twist:
+            twists = g.lever * g.widths * g.lengths / g.kt
+            numpy.testing.assert_allclose(twists, twists[0], rtol=1e-12, err_msg=g.name)
+            assert g.kt.max() == pytest.approx(rp.twist_stiffness, rel=1e-12)
+
+
+def test_primaries_are_rooted_along_the_hand_from_the_wrist(model):
+    rp = model.bird.feathers.primaries
+    n = len(rp.lengths)
+    fractions = rp.root_fraction[0] + (rp.root_fraction[1] - rp.root_fraction[0]) * numpy.arange(n) / (n - 1)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        g = next(g for g in model.groups if g.name == f"primaries_{side}")
+        numpy.testing.assert_allclose(g.roots, numpy.c_[numpy.zeros(n), sign * fractions * model.bird.skeleton.hand.length, numpy.zeros(n)], rtol=1e-12, atol=1e-15)
+
+
 def test_build_feathers_from_a_bundled_name_builds_its_own_skeleton():
     by_name = build_feathers("sparrow")
     assert by_name.bird.name == "sparrow" and by_name.skeleton.bird.name == "sparrow"
