@@ -166,6 +166,12 @@ def test_evaluate_traces_when_any_one_input_is_symbolic(model, symbolic):
     assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
     numpy.testing.assert_allclose(numpy.asarray(stiffness_ca).ravel(), stiffness_np, rtol=1e-12)
     assert numpy.all(stiffness_np > 0)
+    # wrenches alike: two CasADi outputs with the numpy numbers
+    f_w, rate_w = model.wrenches(**dict(args, **{symbolic: sym}))
+    assert isinstance(f_w, ca.SX) and isinstance(rate_w, ca.SX), (type(f_w), type(rate_w))
+    f_ca, rate_ca = ca.Function("wrenches", [sym], [f_w, rate_w])(args[symbolic])
+    assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
+    assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
 
 
 def test_numpy_columns_are_read_as_flat_vectors(model):
