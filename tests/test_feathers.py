@@ -359,6 +359,19 @@ def test_primaries_are_rooted_along_the_hand_from_the_wrist(model):
         numpy.testing.assert_allclose(g.roots, numpy.c_[numpy.zeros(n), sign * fractions * model.bird.skeleton.hand.length, numpy.zeros(n)], rtol=1e-12, atol=1e-15)
 
 
+def test_the_outermost_rectrix_fans_to_the_tail_spread_and_the_rest_evenly(model):
+    """The tail spread is the outermost rectrix's angle from the centre line, the rectrices evenly spaced in angle:
+    rectrix k of a half at spread (k + 1/2) / (n - 1/2), measured here on the unbent shafts of the neutral pose."""
+    spread = 0.9
+    g = model.geometry(_pose(model), spread, model.initial_state())
+    for side in ("left", "right"):
+        shafts = g.tips[f"rectrices_{side}"] - g.roots[f"rectrices_{side}"]
+        angles = numpy.arctan2(numpy.abs(shafts[:, 1]), -shafts[:, 0])
+        n = len(angles)
+        numpy.testing.assert_allclose(angles, spread * (numpy.arange(n) + 0.5) / (n - 0.5), rtol=1e-9)
+        assert angles[-1] == pytest.approx(spread, rel=1e-9)
+
+
 def test_build_feathers_from_a_bundled_name_builds_its_own_skeleton():
     by_name = build_feathers("sparrow")
     assert by_name.bird.name == "sparrow" and by_name.skeleton.bird.name == "sparrow"
