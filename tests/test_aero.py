@@ -103,6 +103,27 @@ def test_curve_matches_scipy_pchip(points):
     numpy.testing.assert_allclose(slope, oracle.derivative()(deg) / RAD, atol=1e-10, err_msg="derivative per radian")
 
 
+def test_curves_take_lists_of_angles_like_arrays():
+    angles = [-0.5, 0.0, 0.1, 1.2]
+    for f in (EAGLE_CL, EAGLE_CL.derivative, EAGLE_CD, EAGLE_CD.derivative):
+        got = f(angles)
+        assert isinstance(got, numpy.ndarray) and got.shape == (4,)
+        numpy.testing.assert_array_equal(got, f(numpy.array(angles)))
+
+
+def test_end_slopes_use_the_end_intervals_own_widths():
+    """Unevenly spaced end knots (30° then 60°, 10° then 80°) where PCHIP's three-point end formula is not clipped:
+    the curve and its slope match scipy's PCHIP, which weighs each end interval by its own width."""
+    points = [(-90, 0.0), (-60, 0.9), (0, 1.2), (10, 1.25), (90, 2.0)]
+    curve = CoefficientCurve(points)
+    oracle = PchipInterpolator([p[0] for p in points], [p[1] for p in points])
+    deg = numpy.array([-89.0, -80.0, -70.0, -61.0, 11.0, 40.0, 80.0, 89.0])
+    got = assert_evaluators_agree(curve, numpy.radians(deg))
+    numpy.testing.assert_allclose(got, oracle(deg), atol=1e-12)
+    slope = assert_evaluators_agree(curve.derivative, numpy.radians([-90.0, 90.0]))
+    numpy.testing.assert_allclose(slope, oracle.derivative()([-90.0, 90.0]) / RAD, rtol=1e-12)
+
+
 @pytest.mark.parametrize("points", ALL_POINTS)
 def test_curve_stays_between_neighbouring_points(points):
     """Extrema lie at the points: between two points the curve stays within their values."""
@@ -287,6 +308,21 @@ def test_directions_are_unit_perpendicular_and_lift_is_dorsal():
     numpy.testing.assert_allclose(sx_drag, drag, atol=1e-12)
 
 
+def test_lift_direction_is_zero_within_rounding_of_parallel_and_a_unit_vector_beyond():
+    """l = 0 where v ∥ n: |d × n̂| below 1e-12 (rounding of a parallel pair) counts as parallel; 1e-9 does not."""
+    n = numpy.array([0.3, -0.4, 0.5])
+    n_hat = n / numpy.linalg.norm(n)
+    across = numpy.cross(n_hat, [1.0, 0.0, 0.0])
+    across /= numpy.linalg.norm(across)
+    for angle, parallel in ((1e-13, True), (3e-13, True), (1e-9, False)):
+        v = -7.0 * (math.cos(angle) * n_hat + math.sin(angle) * across)
+        lift, _ = aero.lift_drag_directions(v, n)
+        if parallel:
+            numpy.testing.assert_array_equal(lift, 0.0)
+        else:
+            assert numpy.linalg.norm(lift) == pytest.approx(1.0, abs=1e-12)
+
+
 def test_degenerate_directions_are_zero_not_nan():
     v = numpy.array([[0.0, 0, 0], [0, 0, -5.0], [0, 0, 2.0]])
     n = numpy.array([[0.0, 0, 1], [0, 0, 1], [0, 0, 1]])
@@ -410,7 +446,7 @@ def test_total_force_is_the_sum_over_segments():
 def test_bad_force_parameters_are_rejected(field, value):
     v, n = pitched_wing(0.1)
     args = dict(v_air=v, n=n, area=0.01, scale=1.0, rho=AIR_DENSITY, cl=EAGLE_CL, cd=EAGLE_CD) | {field: value}
-    with pytest.raises(ParameterError, match=field):
+    with pytest.raises(ParameterError, match=rf"^{field} = "):
         aero.segment_forces(**args)
 
 
@@ -438,8 +474,13 @@ def test_polygon_area_by_hand_2d_3d_and_casadi():
 def test_polygon_area_rejects_bad_shapes():
     with pytest.raises(ParameterError, match="at least 3"):
         aero.polygon_area([[0, 0], [1, 1.0]])
-    with pytest.raises(ParameterError, match=r"\(K, 2\) or \(K, 3\)"):
+    with pytest.raises(ParameterError, match=r"^vertices\.shape = .*\(K, 2\) or \(K, 3\)"):
         aero.polygon_area(numpy.zeros((4, 4)))
+    # wing_area names the argument that is wrong
+    with pytest.raises(ParameterError, match=r"^roots\.shape = "):
+        aero.wing_area(numpy.zeros((3, 4)), TIPS)
+    with pytest.raises(ParameterError, match=r"^tips\.shape = "):
+        aero.wing_area(ROOTS, numpy.zeros(3))
 
 
 # Three feathers, roots on the x axis 1 m apart, tips 2, 2 and 3 m out:
@@ -484,8 +525,18 @@ def test_overlap_scale_errors():
         aero.overlap_scale(ROOTS, numpy.c_[TIPS, numpy.zeros(3)], SEGMENT_AREAS)
     with pytest.raises(ParameterError, match="positive sum"):
         aero.overlap_scale(ROOTS, TIPS, numpy.zeros(4))
-    with pytest.raises(ParameterError, match=">= 0"):
+    with pytest.raises(ParameterError, match=r"^segment_areas = .*>= 0"):
         aero.overlap_scale(ROOTS, TIPS, [2.0, -1.0])
+
+
+def test_overlap_scale_takes_a_list_of_casadi_and_numeric_segment_areas():
+    """A list of areas, some of them CasADi symbols: s = a_p / Σ a_i with the symbols' values."""
+    a = casadi.SX.sym("a")
+    s = aero.overlap_scale(ROOTS, TIPS, [a, 2.0, 3.0])
+    assert isinstance(s, casadi.SX)
+    value = float(casadi.Function("s", [a], [s])(1.5))
+    assert value == pytest.approx(aero.wing_area(ROOTS, TIPS) / 6.5, rel=1e-14)
+    assert value == pytest.approx(aero.overlap_scale(ROOTS, TIPS, [1.5, 2.0, 3.0]), rel=1e-14)
 
 
 # --- figures and the widget (workbench.viz.aero) ------------------------------------------------

@@ -227,6 +227,61 @@ def test_integrate_configuration_matches_pinocchio(pin):
         assert_rel(integrate_configuration(q, v, dt), pin.integrate(model, q, v * dt), 1e-12, f"integrate dt={dt}")
 
 
+@pytest.mark.parametrize("theta", [9e-11 ** 0.5, 0.5, 1.3])
+def test_integrate_configuration_on_both_sides_of_its_series_branch_matches_pinocchio(pin, theta):
+    """The trunk's SE(3) exponential at rotation angles below (θ² < 1e-10: the series) and above the branch,
+    with a 1 m translation so the series' (1 - cos θ)/θ² and (θ - sin θ)/θ³ terms show, against Pinocchio."""
+    tree = bird_like_tree()
+    model = to_pinocchio(pin, tree)
+    q, v, _, _ = random_state(tree, 8)
+    dt = 0.01
+    v[3:6] = numpy.array([0.48, -0.6, 0.64]) * theta / dt
+    v[0:3] = numpy.array([60.0, -30.0, 70.0]) / 100.0 / dt  # |v dt| about 1 m
+    assert_rel(integrate_configuration(q, v, dt), pin.integrate(model, q, v * dt), 2e-15, f"integrate theta={theta}")
+
+
+def test_integrate_configuration_renormalises_the_quaternion(pin):
+    tree = bird_like_tree()
+    q, v, _, _ = random_state(tree, 9)
+    q[3:7] *= 1.001  # drifted off the unit sphere
+    got = integrate_configuration(q, v, 0.01)
+    assert numpy.linalg.norm(got[3:7]) == pytest.approx(1.0, abs=1e-15)
+    unit = q.copy()
+    unit[3:7] /= numpy.linalg.norm(unit[3:7])
+    numpy.testing.assert_allclose(got, integrate_configuration(unit, v, 0.01), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["bird", "random1"])
+def test_spatial_momentum_matches_pinocchios_centroidal_momentum_moved_to_the_origin(pin, name):
+    """[L; H_origin] = [h_G.linear; h_G.angular + c x h_G.linear] (Pinocchio's momentum about the COM c); zero at rest."""
+    tree = TREES[name]()
+    model = to_pinocchio(pin, tree)
+    data = model.createData()
+    q, v, _, _ = random_state(tree, 12, speed=2.0)
+    hg = pin.computeCentroidalMomentum(model, data, q, v)
+    c = data.com[0]
+    want = numpy.concatenate([hg.linear, hg.angular + numpy.cross(c, hg.linear)])
+    assert_rel(spatial_momentum(tree, q, v), want, 1e-10, "spatial momentum")
+    assert not numpy.asarray(spatial_momentum(tree, q, numpy.zeros(tree.nv))).any()
+
+
+def test_bad_sizes_name_the_argument():
+    tree = bird_like_tree()
+    q, v, _, _ = random_state(tree, 1)
+    for call, name in (
+        (lambda: inverse_dynamics(tree, q[:-1], v, v), "q"),
+        (lambda: inverse_dynamics(tree, q, v[:-1], v), "v"),
+        (lambda: inverse_dynamics(tree, q, v, v[:-1]), "vdot"),
+        (lambda: kinetic_energy(tree, q[:-1], v), "q"),
+        (lambda: kinetic_energy(tree, q, v[:-1]), "v"),
+        (lambda: spatial_momentum(tree, q[:-1], v), "q"),
+        (lambda: spatial_momentum(tree, q, v[:-1]), "v"),
+        (lambda: forward_kinematics(tree, q[:-1]), "q"),
+    ):
+        with pytest.raises(ParameterError, match=rf"^{name}\.shape = "):
+            call()
+
+
 # --- numpy and CasADi: one equation set, two evaluators ------------------------------
 
 
@@ -467,3 +522,105 @@ def test_external_forces_as_a_list_with_casadi_entries_and_gaps():
     got = numpy.array(casadi.Function("fd", [sym], [out])(f[5])).ravel()
     numpy.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-9)
     assert neutral_configuration(tree)[6] == 1.0 and numpy.all(neutral_configuration(tree)[[3, 4, 5]] == 0.0)
+
+
+def test_a_casadi_armature_gives_the_numeric_armatures_accelerations():
+    """A symbolic armature (a symbolic step length makes stable PD's armature symbolic) traces the same v̇."""
+    tree, q, v, tau, rng = _eagle_state(13)
+    a = rng.uniform(1e-4, 1e-3, tree.n_joints)
+    sym = casadi.SX.sym("a", tree.n_joints)
+    out = forward_dynamics(tree, q, v, tau, armature=sym)
+    got = numpy.array(casadi.Function("fd", [sym], [out])(a)).ravel()
+    want = forward_dynamics(tree, q, v, tau, armature=a)
+    numpy.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10)
+    assert not numpy.allclose(want, forward_dynamics(tree, q, v, tau), rtol=1e-6)  # the armature matters here
+    numpy.testing.assert_array_equal(forward_dynamics(tree, q, v, tau, armature=a.reshape(-1, 1)), want)
+    with pytest.raises(ParameterError, match="^armature"):
+        forward_dynamics(tree, q, v, tau, armature=casadi.SX.sym("a", tree.n_joints - 1))
+
+
+def test_rk4_step_matches_a_tight_dop853_solution_to_fifth_order():
+    """One RK4 step (dt = 0.5 ms: the random tree's accelerations reach 5e4) against scipy's DOP853 at rtol 1e-12 on the same ODE, dq/dt = configuration_derivative,
+    dv/dt = forward_dynamics, with torques, external forces and a custom gravity; halving dt cuts the error ~32x."""
+    from scipy.integrate import solve_ivp
+
+    tree = bird_like_tree()
+    q, v, tau, f_ext = random_state(tree, 21)
+    gravity = (0.4, -0.2, -9.0)
+
+    def rhs(_, y):
+        return numpy.concatenate([configuration_derivative(y[: tree.nq], y[tree.nq :]), forward_dynamics(tree, y[: tree.nq], y[tree.nq :], tau, f_ext, gravity)])
+
+    errors = []
+    for dt in (5e-4, 2.5e-4):
+        ref = solve_ivp(rhs, (0.0, dt), numpy.concatenate([q, v]), method="DOP853", rtol=1e-12, atol=1e-12).y[:, -1]
+        ref[3:7] /= numpy.linalg.norm(ref[3:7])
+        q1, v1 = rk4_step(tree, q, v, tau, dt, f_ext, gravity)
+        errors.append(numpy.abs(numpy.concatenate([q1, v1]) - ref).max())
+    assert errors[0] < 1e-4, errors
+    assert errors[0] / errors[1] > 16.0, errors  # fifth-order local error: 2^5 = 32
+
+
+_UNIT_INERTIA = ((0.02, 0.0, 0.0), (0.0, 0.03, 0.0), (0.0, 0.0, 0.04))
+
+
+def test_bodies_store_plain_floats_and_tuples_and_the_tree_its_frozen_transforms():
+    from workbench.spatial import motion_transform
+
+    body = Body("link", 0, 2, com=numpy.array([0.1, 0.0, 0.0]), inertia=numpy.array(_UNIT_INERTIA), translation=[0.0, 0.2, 0.0])
+    assert type(body.mass) is float and body.mass == 2.0
+    assert all(type(row) is tuple for row in body.inertia) and all(isinstance(x, float) for row in body.inertia for x in row)
+    assert body.inertia == _UNIT_INERTIA
+    assert body.com == (0.1, 0.0, 0.0) and hash(body) == hash(Body("link", 0, 2.0, com=(0.1, 0.0, 0.0), inertia=_UNIT_INERTIA, translation=(0.0, 0.2, 0.0)))
+    tree = bird_like_tree()
+    assert isinstance(tree.bodies, tuple) and len(tree.bodies) == tree.n_bodies
+    for b, X in zip(tree.bodies, tree.X_tree):
+        numpy.testing.assert_array_equal(X, motion_transform(numpy.array(b.rotation), numpy.array(b.translation)))
+        assert not X.flags.writeable
+    assert not tree.I[1].flags.writeable
+
+
+def _two_bodies(trunk=None, child=None):
+    trunk = trunk or Body("trunk", -1, 1.0, inertia=_UNIT_INERTIA)
+    return [trunk, child or Body("child", 0, 0.5, inertia=_UNIT_INERTIA, translation=(0.0, 0.3, 0.0))]
+
+
+def test_tree_validation_at_its_tolerances():
+    """What the tree accepts and rejects, at the 1e-9 tolerances of its checks."""
+    # the trunk's axis is ignored
+    ArticulatedTree(_two_bodies(trunk=Body("trunk", -1, 1.0, inertia=_UNIT_INERTIA, axis=(0.0, 0.0, 0.0))))
+    # a joint rotation 5e-9 off orthonormal is rejected (tolerance 1e-9, tighter than allclose's default)
+    R = numpy.eye(3)
+    R[0, 1] = 5e-9
+    with pytest.raises(ParameterError, match=r"rotation"):
+        ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=_UNIT_INERTIA, rotation=R)))
+    # an inertia 1.5e-9 off symmetric is rejected (atol 1e-9 max(1, |J|))
+    J = numpy.array(_UNIT_INERTIA)
+    J[0, 1] = J[1, 0] = 0.01
+    J[0, 1] += 1.5e-9  # an absolute tolerance: no relative slack on the 0.01
+    with pytest.raises(ParameterError, match=r"symmetric"):
+        ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=J)))
+    # the symmetry tolerance grows with a large inertia: 5e-9 off on a 10 kg m^2 body is accepted
+    J = numpy.diag([10.0, 10.0, 15.0])
+    J[0, 1] = 5e-9
+    ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=J)))
+    # a massless body must have no inertia at all, and the bodies after it are still checked
+    with pytest.raises(ParameterError, match=r"zero inertia"):
+        ArticulatedTree(_two_bodies(child=Body("child", 0, 0.0, inertia=numpy.diag([0.5, 0.5, 0.5]))))
+    bad_after = _two_bodies(child=Body("child", 0, 0.0)) + [Body("grandchild", 1, 0.5, inertia=numpy.diag([0.01, 0.01, 0.05]))]
+    with pytest.raises(ParameterError, match=r"triangle inequality"):
+        ArticulatedTree(bad_after)
+    # principal moments at the triangle limit within 1e-9 relative are accepted
+    ArticulatedTree(_two_bodies(child=Body("child", 0, 0.5, inertia=numpy.diag([1.0, 1.0, 2.0 * (1 + 0.5e-9)]))))
+    # mass only at the end of a chain, or only below a massless trunk, is enough
+    ArticulatedTree(_two_bodies(child=Body("child", 0, 0.0)) + [Body("tip", 1, 0.5, inertia=_UNIT_INERTIA)])
+    ArticulatedTree(_two_bodies(trunk=Body("trunk", -1, 0.0)))
+
+
+def test_columns_and_lists_of_numpy_rows_read_like_flat_arrays():
+    tree = bird_like_tree()
+    q, v, tau, f_ext = random_state(tree, 14)
+    want = forward_dynamics(tree, q, v, tau, f_ext)
+    got = forward_dynamics(tree, q.reshape(-1, 1), v.reshape(-1, 1), tau.reshape(-1, 1), [row for row in f_ext])
+    assert isinstance(got, numpy.ndarray) and got.shape == want.shape
+    numpy.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)

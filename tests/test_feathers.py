@@ -7,6 +7,7 @@ equilibria and the explicit-integration bound of the feather law.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -91,11 +92,25 @@ def test_interface_shapes(model):
     assert model.n_segments == 2 * (p + s) * K + r * K
 
 
+def test_feather_names_are_the_state_names_feathers_and_the_casadi_function_is_named(model):
+    """One name per feather, numbered from 1 like the state names; casadi_function's names are the protocol's."""
+    from_states = tuple(dict.fromkeys(n.split(".")[0] for n in model.state_names))
+    assert model.feather_names == from_states
+    assert model.feather_names[0] == "primary_1_left" and "rectrix_1_right" in model.feather_names
+    fn = model.casadi_function()
+    assert fn is model.casadi_function()  # built once
+    assert fn.name() == "feather_wrenches"
+    assert fn.name_in() == ["q", "v", "tail_spread", "feather_state", "wind_w"]
+    assert fn.name_out() == ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"]
+
+
 def test_feather_counts(model):
     p, s, r = COUNTS[model.bird.name]
     assert dict(model.feather_count) == {"primaries": p, "secondaries": s, "rectrices": r}
     K = model.bird.feathers.segments
     assert dict(model.segment_count) == {"primaries": p * K, "secondaries": s * K, "rectrices": r * K}
+    name = model.bird.name
+    assert repr(model) == f"FeatherModel({name!r}: primaries {p}, secondaries {s}, rectrices {r}; {model.n_segments} segments, {model.n_states} states)"
 
 
 def test_numpy_and_casadi_agree(model):
@@ -119,6 +134,83 @@ def test_numpy_and_casadi_agree(model):
         scale_r = max(1.0, numpy.abs(r_np).max())
         assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
         assert numpy.abs(numpy.asarray(r_ca).ravel() - r_np).max() <= 1e-12 * scale_r
+
+
+def _state_args(model, seed):
+    """Keyword arguments of evaluate / wrenches / backward_speeds: a random pose, motion, feather state and wind."""
+    sk = model.skeleton
+    rng = numpy.random.default_rng(seed)
+    q = _pose(model, seed=seed)
+    quat = rng.normal(size=4)
+    q[3:7] = quat / numpy.linalg.norm(quat)
+    v = rng.normal(size=sk.nv)
+    v[0] -= 8.0
+    return dict(q=q, v=v, tail_spread=rng.uniform(0.2, 1.0), feather_state=rng.normal(scale=0.05, size=model.n_states), wind_w=rng.normal(scale=3.0, size=3))
+
+
+def _symbol_like(name, value):
+    return ca.SX.sym(name) if numpy.ndim(value) == 0 else ca.SX.sym(name, numpy.size(value))
+
+
+@pytest.mark.parametrize("symbolic", ["q", "v", "tail_spread", "feather_state", "wind_w"])
+def test_evaluate_traces_when_any_one_input_is_symbolic(model, symbolic):
+    """One CasADi argument (the rest numpy) makes evaluate trace: three CasADi outputs with the numpy path's numbers."""
+    args = _state_args(model, seed=4)
+    f_np, rate_np, stiffness_np = model.evaluate(**args)
+    sym = _symbol_like(symbolic, args[symbolic])
+    out = model.evaluate(**dict(args, **{symbolic: sym}))
+    assert len(out) == 3 and all(isinstance(o, ca.SX) for o in out), [type(o) for o in out]
+    f_ca, rate_ca, stiffness_ca = ca.Function("evaluate", [sym], list(out))(args[symbolic])
+    scale_f, scale_r = max(1.0, numpy.abs(f_np).max()), max(1.0, numpy.abs(rate_np).max())
+    assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
+    assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
+    numpy.testing.assert_allclose(numpy.asarray(stiffness_ca).ravel(), stiffness_np, rtol=1e-12)
+    assert numpy.all(stiffness_np > 0)
+    # wrenches alike: two CasADi outputs with the numpy numbers
+    f_w, rate_w = model.wrenches(**dict(args, **{symbolic: sym}))
+    assert isinstance(f_w, ca.SX) and isinstance(rate_w, ca.SX), (type(f_w), type(rate_w))
+    f_ca, rate_ca = ca.Function("wrenches", [sym], [f_w, rate_w])(args[symbolic])
+    assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
+    assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
+
+
+def test_numpy_columns_are_read_as_flat_vectors(model):
+    """Every numpy entry point flattens its vectors: (n, 1) columns give what (n,) vectors give."""
+    args = _state_args(model, seed=6)
+    cols = {k: (a if k == "tail_spread" else numpy.reshape(a, (-1, 1))) for k, a in args.items()}
+    for flat, col in zip(model.evaluate(**args), model.evaluate(**cols)):
+        numpy.testing.assert_array_equal(col, flat)
+    numpy.testing.assert_array_equal(model.backward_speeds(**cols), model.backward_speeds(**args))
+    geometry_flat = model.geometry(args["q"], args["tail_spread"], args["feather_state"])
+    geometry_col = model.geometry(cols["q"], cols["tail_spread"], cols["feather_state"])
+    for name, want in geometry_flat.corners.items():
+        numpy.testing.assert_array_equal(geometry_col.corners[name], want, err_msg=name)
+    loads_flat, loads_col = model.segment_loads(**args), model.segment_loads(**cols)
+    for name, want in loads_flat.items():
+        for field in ("centres", "lift", "drag", "angle_of_attack"):
+            numpy.testing.assert_array_equal(getattr(loads_col[name], field), getattr(want, field), err_msg=f"{name}.{field}")
+
+
+def test_backward_speed_is_the_end_segment_speed_along_its_shaft(model):
+    """§5.1's b_j, by hand: a translating bird (no rotation, joints at rest) in still air moves every point at V,
+    so b_j = max(V · s_j, 0), s_j the unit shaft of feather j's end segment from :meth:`FeatherModel.geometry`."""
+    sk = model.skeleton
+    q, spread = _pose(model), 0.5
+    x = numpy.random.default_rng(2).normal(scale=0.1, size=model.n_states)
+    shafts = model.geometry(q, spread, x).shafts
+    ends = numpy.concatenate([shafts[g.name][:, -1] - shafts[g.name][:, -2] for g in model.groups])
+    ends /= numpy.linalg.norm(ends, axis=1, keepdims=True)
+    for V in ([-6.0, 1.0, -2.0], [9.0, -3.0, 4.0], [0.5, 7.0, 0.0]):
+        v = numpy.zeros(sk.nv)
+        v[:3] = V  # identity trunk orientation: trunk frame = world
+        want = numpy.maximum(ends @ numpy.array(V), 0.0)
+        got = model.backward_speeds(q, v, spread, x, numpy.zeros(3))
+        assert got.dtype == float and got.shape == (len(model.feather_names),)
+        numpy.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-12)
+        assert (want > 0).any() and (want == 0).any()  # both branches of the max
+        # the compiled step's fourth output is the largest b_j²
+        b2 = model.casadi_function()(q, v, spread, x, numpy.zeros(3))[3]
+        assert float(b2) == pytest.approx(want.max() ** 2, rel=1e-10)
 
 
 def test_segment_loads_add_up_to_the_wrenches(model):
@@ -197,6 +289,115 @@ def test_spread_wing_area_and_span_match_reference(model):
     assert g.span() == pytest.approx(bird.reference.span, rel=0.10)
     for key, s in g.scales.items():
         assert 0.0 < s <= 1.0, key
+
+
+def test_segment_corners_are_rectangles_of_the_bird_files_lengths_and_widths(model):
+    """§4: each vane segment is a flat rectangle, l/K along the (bent) shaft and the feather's width across,
+    with ``outer_vane_fraction`` of the width (primaries; half for the others) on the outer side of the shaft."""
+    q = _pose(model, seed=9)
+    x = numpy.random.default_rng(9).normal(scale=0.1, size=model.n_states)
+    g_all = model.geometry(q, 0.7, x)
+    K = model.segments
+    for g in model.groups:
+        rp = model.bird.feathers.row(g.row)
+        length, width = numpy.array(rp.lengths)[:, None] / K, numpy.array(rp.widths)[:, None]
+        outer = rp.outer_vane_fraction if g.row == "primaries" else 0.5
+        c = g_all.corners[g.name]  # (F, K, 4, 3): root-outer, tip-outer, tip-inner, root-inner
+        shaft = g_all.shafts[g.name]  # (F, K + 1, 3)
+        norm = lambda a: numpy.linalg.norm(a, axis=-1)  # noqa: E731
+        for a, b, want in ((1, 0, length), (2, 3, length), (0, 3, width), (1, 2, width)):
+            numpy.testing.assert_allclose(norm(c[:, :, a] - c[:, :, b]), numpy.broadcast_to(want, (g.count, K)), rtol=1e-12, err_msg=f"{g.name} {a}-{b}")
+        numpy.testing.assert_allclose(c[:, :, 1] - c[:, :, 0], c[:, :, 2] - c[:, :, 3], atol=1e-14)
+        assert numpy.abs(numpy.einsum("fki,fki->fk", c[:, :, 1] - c[:, :, 0], c[:, :, 3] - c[:, :, 0])).max() < 1e-14
+        numpy.testing.assert_allclose(norm(c[:, :, 0] - shaft[:, :-1]), numpy.broadcast_to(outer * width, (g.count, K)), rtol=1e-12)
+        numpy.testing.assert_allclose(norm(c[:, :, 1] - shaft[:, 1:]), numpy.broadcast_to(outer * width, (g.count, K)), rtol=1e-12)
+        numpy.testing.assert_allclose(norm(c[:, :, 3] - shaft[:, :-1]), numpy.broadcast_to((1 - outer) * width, (g.count, K)), rtol=1e-12)
+
+
+def test_span_is_the_wings_extent_even_where_the_spread_tail_is_wider(model):
+    """Wings raised to the dihedral limit and folded, the tail fully spread: the tail is wider than the wings
+    there, and span() still measures the wings' corners only (the tail is no part of the span)."""
+    lim = model.bird.limits
+    angles = numpy.zeros(len(CONTROLLED_DOFS))
+    for side in ("left", "right"):
+        angles[CONTROLLED_DOFS.index(f"shoulder_dihedral_{side}")] = lim.shoulder_dihedral[1]
+        angles[CONTROLLED_DOFS.index(f"elbow_bend_{side}")] = lim.elbow_bend[0]
+        angles[CONTROLLED_DOFS.index(f"wrist_bend_{side}")] = lim.wrist_bend[0]
+    q = numpy.asarray(model.skeleton.configuration(angles), dtype=float)
+    g = model.geometry(q, lim.tail_spread[1], model.initial_state())
+    extent = lambda names: numpy.ptp(numpy.concatenate([g.corners[n][..., 1].ravel() for n in names]))  # noqa: E731
+    wings = extent([f"{row}_{side}" for row in ("primaries", "secondaries") for side in ("left", "right")])
+    assert extent(["rectrices_left", "rectrices_right"]) > 1.1 * wings
+    assert g.span() == pytest.approx(wings, rel=1e-12)
+
+
+def test_a_uniform_pressure_bends_every_segment_and_twists_every_primary_alike(model):
+    """§4's stiffness scaling, checked by its purpose: under a uniform pressure p on the vanes the moment about
+    segment j's root is p w (K - j)² h² / 2 (the outboard load p w (K - j) h at half its length), the twist torque
+    lever · p w l; divided by the stiffnesses built from the bird file, every bend angle of a row is the same,
+    and so is every primary's twist; the row's largest feather's tip segment has the file's k0."""
+    K = model.segments
+    for g in model.groups:
+        rp = model.bird.feathers.row(g.row)
+        h = g.lengths / K
+        outboard = (K - numpy.arange(K))[None, :] * h[:, None]
+        angles = 0.5 * g.widths[:, None] * outboard**2 / g.k
+        numpy.testing.assert_allclose(angles, angles.flat[0], rtol=1e-12, err_msg=g.name)
+        assert g.k[:, -1].max() == pytest.approx(rp.bend_stiffness, rel=1e-12)
+        if g.twist:
+            twists = g.lever * g.widths * g.lengths / g.kt
+            numpy.testing.assert_allclose(twists, twists[0], rtol=1e-12, err_msg=g.name)
+            assert g.kt.max() == pytest.approx(rp.twist_stiffness, rel=1e-12)
+
+
+def test_primaries_are_rooted_along_the_hand_from_the_wrist(model):
+    rp = model.bird.feathers.primaries
+    n = len(rp.lengths)
+    fractions = rp.root_fraction[0] + (rp.root_fraction[1] - rp.root_fraction[0]) * numpy.arange(n) / (n - 1)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        g = next(g for g in model.groups if g.name == f"primaries_{side}")
+        numpy.testing.assert_allclose(g.roots, numpy.c_[numpy.zeros(n), sign * fractions * model.bird.skeleton.hand.length, numpy.zeros(n)], rtol=1e-12, atol=1e-15)
+
+
+def test_the_outermost_rectrix_fans_to_the_tail_spread_and_the_rest_evenly(model):
+    """The tail spread is the outermost rectrix's angle from the centre line, the rectrices evenly spaced in angle:
+    rectrix k of a half at spread (k + 1/2) / (n - 1/2), measured here on the unbent shafts of the neutral pose."""
+    spread = 0.9
+    g = model.geometry(_pose(model), spread, model.initial_state())
+    for side in ("left", "right"):
+        shafts = g.tips[f"rectrices_{side}"] - g.roots[f"rectrices_{side}"]
+        angles = numpy.arctan2(numpy.abs(shafts[:, 1]), -shafts[:, 0])
+        n = len(angles)
+        numpy.testing.assert_allclose(angles, spread * (numpy.arange(n) + 0.5) / (n - 0.5), rtol=1e-9)
+        assert angles[-1] == pytest.approx(spread, rel=1e-9)
+
+
+def test_build_feathers_from_a_bundled_name_builds_its_own_skeleton():
+    by_name = build_feathers("sparrow")
+    assert by_name.bird.name == "sparrow" and by_name.skeleton.bird.name == "sparrow"
+    given = build_feathers(load_bird("sparrow"), build_skeleton("sparrow"))
+    assert by_name.state_names == given.state_names
+    args = _state_args(given, seed=1)
+    for a, b in zip(by_name.evaluate(**args), given.evaluate(**args)):
+        numpy.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("count", [1, 2, 3])
+def test_a_row_of_one_two_or_three_feathers_runs_from_the_first_to_the_last_root_and_angle(count):
+    """The bird file gives (first, last) per wing row, the rest evenly between; a single feather takes the first."""
+    bird = load_bird("sparrow")
+    rp = bird.feathers.secondaries
+    row = dataclasses.replace(rp, count=count, lengths=rp.lengths[:count], widths=rp.widths[:count])
+    bird = dataclasses.replace(bird, feathers=dataclasses.replace(bird.feathers, secondaries=row))
+    model = build_feathers(bird)
+    assert model.feather_count["secondaries"] == count
+    between = lambda pair: {1: [pair[0]], 2: list(pair), 3: [pair[0], 0.5 * (pair[0] + pair[1]), pair[1]]}[count]  # noqa: E731
+    L1, L2 = bird.skeleton.forearm_1.length, bird.skeleton.forearm_2.length
+    g = next(g for g in model.groups if g.name == "secondaries_left")
+    # roots along the ulna from the elbow, in forearm_2's frame (origin mid-ulna)
+    numpy.testing.assert_allclose(g.roots[:, 1], [-L1 + f * (L1 + L2) for f in between(rp.root_fraction)], rtol=1e-12)
+    for got, pair in ((g.fan_a, rp.fan_folded), (g.fan_b, rp.fan_spread), (g.inc_a, rp.incidence_folded), (g.inc_b, rp.incidence_spread)):
+        numpy.testing.assert_allclose(got, between(pair), rtol=1e-12, atol=1e-15)
 
 
 def test_folding_fans_feathers_in_and_shrinks_the_wing(model):
@@ -330,6 +531,22 @@ def test_gliding_lift_rises_with_the_angle_and_carries_the_weight_below_stall(mo
     assert ratios[-4] < 0.1 < 0.9 < ratios[6] < 3.0, ratios  # zero lift near -4° (cl = 0 at -5°)
 
 
+def test_feather_jacobian_matches_central_differences_of_the_rates(model):
+    """feather_jacobian (exact, CasADi) against central differences of the numpy rates, at a moving bird in wind."""
+    args = _state_args(model, seed=12)
+    J = model.feather_jacobian(**args)
+    assert J.shape == (model.n_states, model.n_states)
+    twist = [i for i, n in enumerate(model.state_names) if n.endswith(".twist")]
+    h = 1e-6
+    for i in (0, twist[0], model.n_states - 1):
+        step = numpy.zeros(model.n_states)
+        step[i] = h
+        plus = model.wrenches(**dict(args, feather_state=args["feather_state"] + step))[1]
+        minus = model.wrenches(**dict(args, feather_state=args["feather_state"] - step))[1]
+        column = (plus - minus) / (2 * h)
+        numpy.testing.assert_allclose(J[:, i], column, rtol=1e-5, atol=1e-5 * numpy.abs(column).max(), err_msg=model.state_names[i])
+
+
 def test_explicit_step_resolves_the_feather_law(model):
     """dt times the spectral radius of d(rate)/d(state) at the cruise equilibrium is well below 1."""
     bird = model.bird
@@ -345,3 +562,89 @@ def test_explicit_step_resolves_the_feather_law(model):
         assert bird.time_step / rp.bend_time_constant <= 0.1 + 1e-12
         if rp.twist_time_constant is not None:
             assert bird.time_step / rp.twist_time_constant <= 0.1 + 1e-12
+
+
+# --- NoFeathers: the model without aerodynamic surfaces (FeatherModelProtocol) --------------
+
+
+class _OneStateFeathers:
+    """A NoFeathers subclass with one feather state (tests only): the base traces whatever wrenches gives."""
+
+    @staticmethod
+    def make(skeleton):
+        from workbench.feathers import NoFeathers
+
+        class OneState(NoFeathers):
+            n_states = 1
+            state_names = ("flap.bend_1",)
+            feather_names = ("flap",)
+
+            def wrenches(self, q, v, tail_spread, feather_state, wind_w):
+                # trunk force (v_x, 2 s, q_z), moment 0; rate 3 f - w_z (numpy and CasADi alike)
+                if ca.SX in {type(a) for a in (q, v, tail_spread, feather_state, wind_w)}:
+                    rows = [ca.horzcat(v[0], 2 * tail_spread, q[2], 0, 0, 0)] + [ca.SX.zeros(1, 6)] * (self.n_bodies - 1)
+                    return ca.vertcat(*rows), 3 * feather_state[0] - wind_w[2]
+                f = numpy.zeros((self.n_bodies, 6))
+                f[0, :3] = v[0], 2 * tail_spread, q[2]
+                return f, numpy.array([[3 * feather_state[0] - wind_w[2]]])  # a column: evaluate flattens it
+
+        return OneState(skeleton)
+
+
+def test_no_feathers_gives_no_states_and_no_force():
+    from workbench.feathers import FeatherModelProtocol, NoFeathers
+
+    sk = build_skeleton("sparrow")
+    model = NoFeathers(sk)
+    assert isinstance(model, FeatherModelProtocol)
+    assert repr(model) == "NoFeathers('sparrow')"
+    assert model.n_states == 0 and model.state_names == () and model.feather_names == ()
+    assert model.n_bodies == sk.tree.n_bodies
+    assert model.initial_state().shape == (0,)
+    q, v = numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS))), dtype=float), numpy.ones(sk.nv)
+    wind = numpy.array([-3.0, 1.0, 2.0])
+    f, rate = model.wrenches(q, v, 0.4, numpy.zeros(0), wind)
+    assert f.shape == (sk.tree.n_bodies, 6) and not f.any() and rate.shape == (0,)
+    f, rate, stiffness = model.evaluate(q, v, 0.4, numpy.zeros(0), wind)
+    assert f.shape == (sk.tree.n_bodies, 6) and not f.any() and rate.shape == (0,) and stiffness.shape == (0,)
+    assert model.backward_speeds(q, v, 0.4, numpy.zeros(0), wind).shape == (0,)
+    f_s, rate_s = model.wrenches(ca.SX.sym("q", sk.nq), ca.SX.sym("v", sk.nv), ca.SX.sym("s"), ca.SX.sym("f", 0), ca.SX.sym("w", 3))
+    assert isinstance(f_s, ca.SX) and f_s.shape == (sk.tree.n_bodies, 6) and rate_s.shape == (0, 1)
+    fn = model.casadi_function()
+    assert fn is model.casadi_function()  # built once
+    assert fn.name() == "feather_wrenches"
+    assert fn.name_in() == ["q", "v", "tail_spread", "feather_state", "wind_w"]
+    assert fn.name_out() == ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"]
+    assert [fn.size_in(i) for i in range(5)] == [(sk.nq, 1), (sk.nv, 1), (1, 1), (0, 1), (3, 1)]
+    out = fn(q, v, 0.4, numpy.zeros(0), wind)
+    assert out[0].shape == (sk.tree.n_bodies, 6) and not numpy.asarray(out[0]).any()
+    assert out[1].shape == (0, 1) and out[2].shape == (0, 1) and out[3].shape == (1, 1) and float(out[3]) == 0.0
+
+
+@pytest.mark.parametrize("symbolic", ["q", "v", "tail_spread", "feather_state", "wind_w"])
+def test_no_feathers_traces_when_any_one_input_is_symbolic(symbolic):
+    from workbench.feathers import NoFeathers
+
+    sk = build_skeleton("sparrow")
+    model = NoFeathers(sk)
+    args = dict(q=numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS))), dtype=float), v=numpy.ones(sk.nv), tail_spread=0.4, feather_state=numpy.zeros(0), wind_w=numpy.array([-3.0, 1.0, 2.0]))
+    f, rate = model.wrenches(**dict(args, **{symbolic: _symbol_like(symbolic, args[symbolic])}))
+    assert isinstance(f, ca.SX) and isinstance(rate, ca.SX), (type(f), type(rate))
+    assert f.shape == (sk.tree.n_bodies, 6) and rate.shape == (0, 1) and f.is_zero()
+
+
+def test_a_no_feathers_subclass_is_traced_and_evaluated_through_its_wrenches():
+    sk = build_skeleton("sparrow")
+    model = _OneStateFeathers.make(sk)
+    assert model.initial_state().shape == (1,) and not model.initial_state().any()
+    q = numpy.asarray(sk.configuration(numpy.zeros(len(CONTROLLED_DOFS)), position=(0.0, 0.0, 0.75)), dtype=float)
+    v = numpy.arange(sk.nv, dtype=float) + 1.5
+    wind = numpy.array([0.0, 0.0, 0.25])
+    f, rate, stiffness = model.evaluate(q, v, 0.4, numpy.array([2.0]), wind)
+    assert f[0, 0] == 1.5 and f[0, 1] == 0.8 and f[0, 2] == 0.75 and not f[1:].any()
+    assert rate.tolist() == [5.75] and stiffness.tolist() == [0.0]
+    assert model.backward_speeds(q, v, 0.4, numpy.array([2.0]), wind).tolist() == [0.0]
+    f_c, rate_c, stiff_c, b2 = model.casadi_function()(q, v, 0.4, 2.0, wind)
+    numpy.testing.assert_array_equal(numpy.asarray(f_c), f)
+    assert rate_c.shape == (1, 1) and float(rate_c) == 5.75
+    assert stiff_c.shape == (1, 1) and float(stiff_c) == 0.0 and float(b2) == 0.0

@@ -8,12 +8,16 @@ identities (Ch. 2) checked numerically: ``X* = X^{-T}``, ``crf(m) = -crm(m)^T``,
 
 from __future__ import annotations
 
+import math
+import warnings
+
 import casadi
 import numpy
 import pytest
 from scipy.spatial.transform import Rotation
 
 from workbench import spatial as sp
+from workbench.errors import ParameterError
 
 RNG = numpy.random.default_rng(7)
 
@@ -135,3 +139,105 @@ def test_spatial_inertia_gives_the_momentum_about_the_origin():
     numpy.testing.assert_allclose(h[:3], mass * v_com, rtol=1e-12)
     numpy.testing.assert_allclose(h[3:], Ic @ w + numpy.cross(com, mass * v_com), rtol=1e-12)
     numpy.testing.assert_allclose(I, I.T, atol=1e-14)
+
+
+def test_quat_exp_on_both_sides_of_its_series_branch_against_the_exact_half_angle():
+    """exp(phi / 2) = (sin(θ/2)/θ phi, cos(θ/2)): against scipy at moderate angles, and to within two ulps of
+    math.sin / math.cos just below the series threshold θ² = 1e-12, where the series' terms θ²/48, θ²/8 show."""
+    direction = numpy.array([0.48, -0.6, 0.64])
+    for theta in (1e-5, 0.3, 0.9):
+        phi = theta * direction
+        want = Rotation.from_rotvec(phi).as_quat()
+        numpy.testing.assert_allclose(sp.quat_exp(phi), want, rtol=1e-14, atol=1e-16)
+        numpy.testing.assert_allclose(evaluate(sp.quat_exp, phi).ravel(), want, rtol=1e-14, atol=1e-16)
+    for theta2 in (5e-13, 9e-13, 9.99e-13):
+        theta = math.sqrt(theta2)
+        phi = theta * direction
+        want = numpy.r_[math.sin(0.5 * theta) / theta * phi, math.cos(0.5 * theta)]
+        numpy.testing.assert_allclose(sp.quat_exp(phi), want, rtol=4e-16, atol=0)
+
+
+def test_rotation_matrices_of_a_batch_match_scipy():
+    quats = numpy.array([unit_quat() for _ in range(6)])
+    want = Rotation.from_quat(quats).as_matrix()
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats), want, atol=1e-15)
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats.reshape(2, 3, 4)), want.reshape(2, 3, 3, 3), atol=1e-15)
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats[0]), want[0], atol=1e-15)
+    numpy.testing.assert_allclose(sp.rotation_matrices(quats[0].tolist()), want[0], atol=1e-15)
+    with pytest.raises(ParameterError, match=r"^quats\.shape = "):
+        sp.rotation_matrices(numpy.zeros((3, 5)))
+
+
+def test_a_numpy_operand_beside_a_casadi_one_takes_the_casadi_path():
+    """solve, quat_multiply and outer with one CasADi operand trace in CasADi (never numpy's functions on CasADi
+    values, which casadi 3.7 only tolerates with a FutureWarning) and give numpy's numbers."""
+    A, b = vec(9).reshape(3, 3) + 3 * numpy.eye(3), vec(3)
+    qa, qb = unit_quat(), unit_quat()
+    cases = [  # (function, numeric operands, which operand is symbolic)
+        (sp.solve, (A, b), 0),
+        (sp.solve, (A, b), 1),
+        (sp.quat_multiply, (qa, qb), 0),
+        (sp.quat_multiply, (qa, qb), 1),
+        (sp.outer, (b, vec(4)), 1),  # (a CasADi first operand beside a numpy second is not supported)
+    ]
+    for fun, numeric, k in cases:
+        want = fun(*numeric)
+        sym = casadi.SX.sym("s", *numpy.shape(numeric[k])) if numpy.ndim(numeric[k]) == 2 else casadi.SX.sym("s", numpy.size(numeric[k]))
+        args = list(numeric)
+        args[k] = sym
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", FutureWarning)
+            out = fun(*args)
+        assert isinstance(out, casadi.SX), (fun.__name__, k, type(out))
+        got = numpy.array(casadi.Function("f", [sym], [out])(numeric[k]))
+        numpy.testing.assert_allclose(got.reshape(numpy.shape(want)), want, rtol=1e-12, atol=1e-14, err_msg=f"{fun.__name__} symbolic operand {k}")
+
+
+def test_rotation_to_quat_of_many_random_rotations_and_of_a_scaled_one():
+    """The quaternion with w >= 0 of scipy's matrix, for rotations in every octant of (x, y, z) signs; a matrix
+    1e-6 off a rotation (uniformly scaled, as drift leaves it) still gives a unit quaternion of that rotation."""
+    rng = numpy.random.default_rng(11)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q *= numpy.sign(q[3]) / numpy.linalg.norm(q)
+        numpy.testing.assert_allclose(sp.rotation_to_quat(Rotation.from_quat(q).as_matrix()), q, atol=1e-12)
+    q = unit_quat() * 1.0
+    q *= numpy.sign(q[3])
+    got = sp.rotation_to_quat((1.0 + 1e-6) * Rotation.from_quat(q).as_matrix())
+    assert numpy.linalg.norm(got) == pytest.approx(1.0, abs=1e-15)
+    numpy.testing.assert_allclose(got, q, atol=1e-6)
+
+
+def test_mm_with_one_casadi_operand_reads_1d_numpy_as_numpy_does():
+    """mm: a 1-D numpy operand is a row on the left and a column on the right, beside a CasADi one as in numpy."""
+    A, B, x = vec(9).reshape(3, 3), vec(12).reshape(3, 4), vec(3)
+    for a, b, k in ((x, A, 1), (A, x, 0), (A, B, 1), (A, B, 0)):
+        want = a @ b
+        sym = casadi.SX.sym("s", *numpy.shape((a, b)[k]))
+        args = [a, b]
+        args[k] = sym
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", FutureWarning)
+            out = sp.mm(*args)
+        got = numpy.array(casadi.Function("f", [sym], [out])((a, b)[k]))
+        numpy.testing.assert_allclose(got.reshape(want.shape), want, rtol=1e-13, atol=1e-14)
+    numpy.testing.assert_array_equal(sp.mm(A, x), A @ x)
+    numpy.testing.assert_array_equal(sp.mm([[1.0, 2.0], [3.0, 4.0]], numpy.array([1.0, -1.0])), [-1.0, -1.0])
+
+
+def test_column_vectors_are_read_like_flat_ones():
+    """skew, quat_exp and quat_multiply take a numpy (n, 1) column like an (n,) vector."""
+    v, q, r = vec(3), unit_quat(), unit_quat()
+    col = lambda a: a.reshape(-1, 1)  # noqa: E731
+    for got, want in (
+        (sp.skew(col(v)), sp.skew(v)),
+        (sp.quat_exp(col(v)), sp.quat_exp(v)),
+        (sp.quat_multiply(col(q), col(r)), sp.quat_multiply(q, r)),
+    ):
+        assert numpy.shape(got) == numpy.shape(want)
+        numpy.testing.assert_array_equal(got, want)
+
+
+def test_block_reads_a_1d_block_as_a_column_and_a_float_as_1_by_1():
+    got = sp.block([[numpy.eye(2), numpy.array([5.0, 6.0])], [None, 7.0]])
+    numpy.testing.assert_array_equal(got, [[1.0, 0.0, 5.0], [0.0, 1.0, 6.0], [0.0, 0.0, 7.0]])
