@@ -208,6 +208,16 @@ def test_rotation_to_quat_of_many_random_rotations_and_of_a_scaled_one():
     numpy.testing.assert_allclose(got, q, atol=1e-6)
 
 
+@pytest.mark.parametrize("axis", [(1, -1, 0), (1, 0, -1), (0, 1, -1), (1, -1, 1), (-1, 1, 1), (1, 1, -1), (1, 2, -3)])
+def test_rotation_to_quat_of_half_turns_about_mixed_sign_axes(axis):
+    """w = 0: every off-diagonal difference vanishes, so no sign can come from them (Shepperd's method needed)."""
+    axis = numpy.asarray(axis, dtype=float) / numpy.linalg.norm(axis)
+    R = 2.0 * numpy.outer(axis, axis) - numpy.eye(3)  # a half turn, exactly symmetric: R - R^T = 0 to the bit
+    got = sp.rotation_to_quat(R)
+    numpy.testing.assert_allclose(Rotation.from_quat(got).as_matrix(), R, atol=1e-12)
+    numpy.testing.assert_allclose(abs(got[:3] @ axis), 1.0, atol=1e-12)
+
+
 def test_mm_with_one_casadi_operand_reads_1d_numpy_as_numpy_does():
     """mm: a 1-D numpy operand is a row on the left and a column on the right, beside a CasADi one as in numpy."""
     A, B, x = vec(9).reshape(3, 3), vec(12).reshape(3, 4), vec(3)

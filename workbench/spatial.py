@@ -238,17 +238,34 @@ def quat_exp(phi):
 
 
 def rotation_to_quat(R):
-    """Quaternion ``(x, y, z, w)`` with ``w >= 0`` of a numeric rotation matrix (numpy only)."""
+    """Quaternion ``(x, y, z, w)`` with ``w >= 0`` of a numeric rotation matrix (numpy only).
+
+    Shepperd's method: the largest of ``|w|, |x|, |y|, |z|`` from the
+    diagonal, the other three from the off-diagonal sums and differences
+    divided by it. Taking each magnitude from the diagonal and its sign from
+    one difference fails where that difference vanishes (a half turn, w = 0,
+    about an axis with mixed signs).
+    """
     R = _numpy.asarray(R, dtype=float)
-    w = 0.5 * _numpy.sqrt(max(0.0, 1.0 + R[0, 0] + R[1, 1] + R[2, 2]))
-    x = 0.5 * _numpy.sqrt(max(0.0, 1.0 + R[0, 0] - R[1, 1] - R[2, 2]))
-    y = 0.5 * _numpy.sqrt(max(0.0, 1.0 - R[0, 0] + R[1, 1] - R[2, 2]))
-    z = 0.5 * _numpy.sqrt(max(0.0, 1.0 - R[0, 0] - R[1, 1] + R[2, 2]))
-    x = _numpy.copysign(x, R[2, 1] - R[1, 2])
-    y = _numpy.copysign(y, R[0, 2] - R[2, 0])
-    z = _numpy.copysign(z, R[1, 0] - R[0, 1])
-    q = _numpy.array([x, y, z, w])
-    return q / _numpy.linalg.norm(q)
+    diagonal = (
+        1.0 + R[0, 0] + R[1, 1] + R[2, 2],  # 4 w²
+        1.0 + R[0, 0] - R[1, 1] - R[2, 2],  # 4 x²
+        1.0 - R[0, 0] + R[1, 1] - R[2, 2],  # 4 y²
+        1.0 - R[0, 0] - R[1, 1] + R[2, 2],  # 4 z²
+    )
+    k = int(_numpy.argmax(diagonal))
+    r = _numpy.sqrt(diagonal[k])  # 2 |largest|, > 1 for a rotation
+    d_x, d_y, d_z = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]  # 4 w x, 4 w y, 4 w z
+    s_xy, s_xz, s_yz = R[0, 1] + R[1, 0], R[0, 2] + R[2, 0], R[1, 2] + R[2, 1]  # 4 x y, 4 x z, 4 y z
+    x, y, z, w = (
+        (d_x, d_y, d_z, r * r),
+        (r * r, s_xy, s_xz, d_x),
+        (s_xy, r * r, s_yz, d_y),
+        (s_xz, s_yz, r * r, d_z),
+    )[k]
+    q = _numpy.array([x, y, z, w]) / (2.0 * r)
+    q = q / _numpy.linalg.norm(q)
+    return -q if q[3] < 0 else q
 
 
 # --- Plücker transforms and cross operators (Featherstone Ch. 2) -----------------
