@@ -19,11 +19,12 @@ import time
 from types import MappingProxyType
 from typing import Callable, Mapping, Protocol, runtime_checkable
 
+import casadi as _ca
 import numpy as _numpy
 
 from workbench.errors import ParameterError
 
-__all__ = ["KINDS", "OptimizerHistory", "OptimizerResult", "Optimizer", "HistoryRecorder"]
+__all__ = ["KINDS", "OptimizerHistory", "OptimizerResult", "Optimizer", "HistoryRecorder", "IterationCallback"]
 
 #: What an evaluation computed: E alone, or E and its gradient.
 KINDS = ("value", "gradient")
@@ -143,3 +144,41 @@ class HistoryRecorder:
 
     def history(self, **extras) -> OptimizerHistory:
         return OptimizerHistory(_numpy.array(self.values, dtype=float), _numpy.array(self.wall_times, dtype=float), _numpy.array(self.kinds, dtype=str), extras)
+
+
+class IterationCallback(_ca.Callback):
+    """An IPOPT ``iteration_callback`` (CasADi ``nlpsol``): :meth:`on_iteration` gets each iterate ``x``, objective ``f`` and constraints ``g``.
+
+    Subclasses set their own attributes before calling ``__init__`` (it
+    constructs the Callback) and keep the object alive until the solve
+    returns: CasADi holds Callbacks by reference.
+    """
+
+    def __init__(self, name: str, n_x: int, n_g: int):
+        _ca.Callback.__init__(self)
+        self.n_x, self.n_g = int(n_x), int(n_g)
+        self.construct(name, {})
+
+    def get_n_in(self):
+        return _ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return _ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "ret"
+
+    def get_sparsity_in(self, i):
+        sizes = {"f": 1, "x": self.n_x, "lam_x": self.n_x, "g": self.n_g, "lam_g": self.n_g}
+        name = _ca.nlpsol_out(i)
+        return _ca.Sparsity.dense(sizes[name], 1) if name in sizes else _ca.Sparsity(0, 0)
+
+    def eval(self, arg):
+        self.on_iteration(arg[0], float(arg[1]), arg[2])
+        return [0]
+
+    def on_iteration(self, x, f: float, g) -> None:
+        raise NotImplementedError

@@ -106,7 +106,7 @@ import numpy as _numpy
 
 from workbench.compiled import compile_function
 from workbench.errors import ParameterError, SimulationDiverged
-from workbench.optimize.base import HistoryRecorder, OptimizerHistory
+from workbench.optimize.base import HistoryRecorder, IterationCallback, OptimizerHistory
 from workbench.simulate import N_BEAT, Simulator, Trajectory, beat_parameters, build
 from workbench.skeleton import TREE_DOFS
 from workbench.wingbeat import CONTROLLED_DOFS, WingbeatParams, targets
@@ -573,39 +573,15 @@ def _positive(name, value, integer=False):
     return int(value) if integer else float(value)
 
 
-class _Progress(_ca.Callback):
+class _Progress(IterationCallback):
     """IPOPT's iteration callback: the objective (SI units) and wall time of every iteration."""
 
     def __init__(self, n_x, n_g, scale, recorder: HistoryRecorder):
-        _ca.Callback.__init__(self)
-        self.n_x, self.n_g, self.scale, self.recorder = n_x, n_g, scale, recorder
-        self.construct("trim_progress", {})
+        self.scale, self.recorder = scale, recorder
+        super().__init__("trim_progress", n_x, n_g)
 
-    def get_n_in(self):
-        return _ca.nlpsol_n_out()
-
-    def get_n_out(self):
-        return 1
-
-    def get_name_in(self, i):
-        return _ca.nlpsol_out(i)
-
-    def get_name_out(self, i):
-        return "ret"
-
-    def get_sparsity_in(self, i):
-        name = _ca.nlpsol_out(i)
-        if name == "f":
-            return _ca.Sparsity.scalar()
-        if name in ("x", "lam_x"):
-            return _ca.Sparsity.dense(self.n_x)
-        if name in ("g", "lam_g"):
-            return _ca.Sparsity.dense(self.n_g)
-        return _ca.Sparsity(0, 0)
-
-    def eval(self, arg):
-        self.recorder.record(float(arg[1]) * self.scale, "gradient")
-        return [0]
+    def on_iteration(self, x, f, g):
+        self.recorder.record(f * self.scale, "gradient")
 
 
 def trim_beat(

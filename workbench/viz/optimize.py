@@ -49,6 +49,7 @@ import numpy
 
 from workbench.errors import ParameterError, SimulationDiverged
 from workbench.objective import TERMS
+from workbench.optimize.base import IterationCallback
 from workbench.viz.apps import fast_mode  # the lesson calls vo.fast_mode() too
 
 __all__ = [
@@ -1271,42 +1272,19 @@ def _rk4(x, u, h, substeps):
     return x
 
 
-def _iteration_recorder(n_x, n_g):
-    """A CasADi ``iteration_callback`` that keeps IPOPT's iterate, objective and constraints at every iteration."""
-    import casadi as ca
+class _Iterates(IterationCallback):
+    """Keeps IPOPT's iterate, objective and constraints, and the wall time, at every iteration."""
 
-    class Iterates(ca.Callback):
-        def __init__(self):
-            ca.Callback.__init__(self)
-            self.x, self.f, self.g, self.times = [], [], [], []
-            self.started = time.perf_counter()
-            self.construct("iterates", {})
+    def __init__(self, n_x, n_g):
+        self.x, self.f, self.g, self.times = [], [], [], []
+        self.started = time.perf_counter()
+        super().__init__("iterates", n_x, n_g)
 
-        def get_n_in(self):
-            return ca.nlpsol_n_out()
-
-        def get_n_out(self):
-            return 1
-
-        def get_name_in(self, i):
-            return ca.nlpsol_out(i)
-
-        def get_name_out(self, i):
-            return "ret"
-
-        def get_sparsity_in(self, i):
-            name = ca.nlpsol_out(i)
-            sizes = {"f": (1, 1), "x": (n_x, 1), "lam_x": (n_x, 1), "g": (n_g, 1), "lam_g": (n_g, 1)}
-            return ca.Sparsity.dense(*sizes[name]) if name in sizes else ca.Sparsity(0, 0)
-
-        def eval(self, arg):
-            self.x.append(numpy.array(arg[0], dtype=float).reshape(-1))
-            self.f.append(float(arg[1]))
-            self.g.append(numpy.array(arg[2], dtype=float).reshape(-1))
-            self.times.append(time.perf_counter() - self.started)
-            return [0]
-
-    return Iterates()
+    def on_iteration(self, x, f, g):
+        self.x.append(numpy.array(x, dtype=float).reshape(-1))
+        self.f.append(f)
+        self.g.append(numpy.array(g, dtype=float).reshape(-1))
+        self.times.append(time.perf_counter() - self.started)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -1383,7 +1361,7 @@ def swing_up(segments: int = 1, intervals: int = 40, duration: float = 3.0, torq
             xj = step(xj, U[j * per + i])
         defects.append(xj - knots[j + 1])
     w, g = ca.vertcat(U, S), ca.vertcat(*defects)
-    recorder = _iteration_recorder(w.numel(), g.numel())
+    recorder = _Iterates(w.numel(), g.numel())
     options = {"ipopt": {"print_level": 0, "sb": "yes", "max_iter": int(max_iter)}, "print_time": False, "iteration_callback": recorder}
     solver = ca.nlpsol("swing_up", "ipopt", {"x": w, "f": h * ca.sumsqr(U), "g": g}, options)
     fractions = numpy.linspace(0.0, 1.0, segments + 1)[1:-1]
