@@ -1,0 +1,83 @@
+"""What a path asks of a bird (workbench.feasibility): point-mass flight mechanics checked by hand."""
+
+import math
+
+import numpy
+import pytest
+
+from workbench import feasibility
+from workbench.birds import load_bird
+from workbench.errors import ParameterError
+from workbench.path import FlightPath
+
+RHO = 1.225  # kg/m³, the standard atmosphere at sea level
+G = 9.81
+
+
+@pytest.fixture(scope="module")
+def eagle():
+    return load_bird("eagle")
+
+
+def test_stall_speed_by_hand(eagle):
+    # eagle.toml: 3.7 kg, 0.597 m², lift curve's highest point 1.8 (Table 2's x3)
+    assert feasibility.coefficient_maximum(eagle.lift) == 1.8
+    assert feasibility.stall_speed(eagle) == pytest.approx(math.sqrt(2 * 3.7 * G / (RHO * 0.597 * 1.8)), rel=1e-12)
+    assert feasibility.stall_speed(eagle, load_factor=4.0) == pytest.approx(2 * feasibility.stall_speed(eagle), rel=1e-12)
+
+
+def test_level_cruise_asks_the_weight_and_no_thrust(eagle):
+    d = feasibility.path_demands(eagle, "eagle-cruise")
+    v = 11.9
+    assert numpy.allclose(d.speed, v)
+    assert numpy.allclose(d.load_factor, 1.0, atol=1e-6)
+    assert numpy.allclose(d.along_force_per_weight, 0.0, atol=1e-6)
+    assert numpy.allclose(d.lift_coefficient_needed, 2 * 3.7 * G / (RHO * v**2 * 0.597), rtol=1e-6)
+    assert d.summary()["time_beyond_gliding_s"] == 0.0
+    assert d.time[-1] == pytest.approx(d.s[-1] / v, rel=1e-9)
+
+
+def test_climb_asks_sin_gamma_along_and_cos_gamma_across(eagle):
+    gamma, v = math.radians(20.0), 10.0
+    path = FlightPath([[0, 0, 0], [20 * math.cos(gamma), 0, 20 * math.sin(gamma)]], [v, v], name="climb")
+    d = feasibility.path_demands(eagle, path, samples=11)
+    assert numpy.allclose(d.along_force_per_weight, math.sin(gamma), atol=1e-9)
+    assert numpy.allclose(d.load_factor, math.cos(gamma), atol=1e-9)
+
+
+def test_level_turn_load_factor(eagle):
+    radius, v = 15.0, 10.0
+    angles = numpy.linspace(0.0, math.pi / 2, 25)
+    points = numpy.column_stack([radius * numpy.sin(angles), radius * (1 - numpy.cos(angles)), numpy.zeros_like(angles)])
+    d = feasibility.path_demands(eagle, FlightPath(points, numpy.full(len(points), v), name="turn"), samples=41)
+    expected = math.hypot(1.0, v**2 / (G * radius))  # lift balances weight and the centripetal force
+    assert numpy.allclose(d.load_factor[5:-5], expected, rtol=2e-3)
+    assert numpy.allclose(d.stall_speed[5:-5], feasibility.stall_speed(eagle, expected), rtol=2e-3)
+
+
+def test_braking_against_the_wings_largest_drag(eagle):
+    # level, 12 -> 3 m/s over 10 m with the speed linear in s: dv/ds = -0.9 /s, so the along-track force is m v dv/ds
+    path = FlightPath([[0, 0, 0], [10, 0, 0]], [12.0, 3.0], name="brake")
+    d = feasibility.path_demands(eagle, path, samples=21)
+    assert numpy.allclose(d.along_force_per_weight, d.speed * (-0.9) / G, rtol=1e-9)
+    drag_max = 0.5 * RHO * d.speed**2 * 0.597 * 2.0 / (3.7 * G)  # eagle.toml's drag curve tops out at 2 (±90°)
+    assert numpy.allclose(d.drag_per_weight_max, drag_max, rtol=1e-12)
+    assert numpy.array_equal(d.beyond_gliding_braking, d.speed * 0.9 / G > drag_max)
+    assert d.beyond_gliding_braking[-1] and not d.beyond_gliding_braking[0]
+
+
+def test_the_shipped_landing_ends_far_below_stall(eagle):
+    s = feasibility.path_demands(eagle, "eagle-landing").summary()
+    # 2.5 m/s at the end against a 7.43 m/s stall speed: gliding lifts (2.5 / 7.43)² of the weight
+    assert s["lowest_speed_over_stall_speed"] == pytest.approx(2.5 / feasibility.stall_speed(eagle), rel=0.05)
+    assert s["least_gliding_lift_fraction"] < 0.15
+    assert s["time_beyond_gliding_s"] > 0.5
+
+
+def test_bad_input_is_named(eagle):
+    with pytest.raises(ParameterError, match="samples"):
+        feasibility.path_demands(eagle, "eagle-cruise", samples=2)
+    with pytest.raises(ParameterError, match="path"):
+        feasibility.path_demands(eagle, 42)
+    with pytest.raises(ParameterError, match="load_factor"):
+        feasibility.stall_speed(eagle, -1.0)
