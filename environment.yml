@@ -10,7 +10,7 @@ dependencies:
   - python>=3.11
   - pip
   # runtime
-  - numpy>=1.26
+  - numpy>=2.0
   - scipy>=1.11
   - casadi>=3.6
   - matplotlib>=3.8

@@ -198,6 +198,14 @@ def test_a_climb_too_steep_is_reported_not_a_crash(tmp_path, eagle_sim):
     z_bird = np.array([result.trajectory.position[np.searchsorted(result.trajectory.times, b.restart)][2] for b in result.beats])
     assert summary["max_deviation_m"] > 1.0
     assert np.any(z_bird < z_path - 1.0)  # it stays below the climb
+    # the summary's largest sink below the path, against a brute-force nearest point on a dense sampling of it
+    traj = result.trajectory
+    picks = np.searchsorted(traj.times, np.arange(traj.times[0], traj.times[-1], 0.01))
+    dense = np.asarray(result.path.point(np.linspace(0.0, result.path.length, 20001)))
+    bird = traj.position[np.append(picks, len(traj.times) - 1)]
+    nearest = dense[np.argmin(((bird[:, None, :] - dense[None, :, :]) ** 2).sum(axis=2), axis=1)]
+    assert summary["max_sink_below_path_m"] == pytest.approx(max(0.0, float((nearest[:, 2] - bird[:, 2]).max())), abs=2e-3)
+    assert summary["max_sink_below_path_m"] > 1.0
 
 
 def test_annealing_finds_a_cruise_beat_that_flies(eagle_sim):

@@ -598,7 +598,8 @@ def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, 
         f"({paper}); final deviation "
         f"{s['final_deviation_m']:.2f} m, rms speed error {s['rms_speed_error_m_per_s']:.2f} m/s; cruise wingbeat "
         f"{s['cruise_wingbeat_frequency_hz']:.2f} Hz (Pennycuick 1996: {s['reference']['pennycuick_1996_hz']:.2f} Hz), Strouhal number "
-        f"{s['strouhal_number']:.2f} (cruising birds 0.2-0.4), largest bank {s['max_bank_deg'] or 0:.0f} deg"
+        f"{s['strouhal_number']:.2f} (cruising birds 0.2-0.4), largest bank {s['max_bank_deg'] or 0:.0f} deg, "
+        f"largest sink below the path {s['max_sink_below_path_m']:.2f} m"
     )
     if s["message"]:
         _say(s["message"])

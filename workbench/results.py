@@ -368,6 +368,26 @@ def cruise_beats(path, beats) -> _numpy.ndarray:
     return (speed >= 0.9 * float(_numpy.max(path.speeds))) & (kappa < 0.02) & (slope < 0.1)
 
 
+def sink_below_path(result, every_s: float = 0.01) -> float:
+    """The largest height (m) the trunk flew below the scenario path's closest point, sampled every ``every_s`` seconds (0 if never below).
+
+    "Below" is the vertical part of the deviation, ``p_z(s) - z``: what a
+    takeoff loses when the beats cannot lift the bird up the path (issue 12's
+    goal: never more than 1 m).
+    """
+    traj = result.trajectory
+    times = _numpy.asarray(traj.times, dtype=float)
+    if times.size == 0:
+        return 0.0
+    picks = _numpy.unique(_numpy.searchsorted(times, _numpy.arange(times[0], times[-1], every_s)).clip(0, times.size - 1))
+    picks = _numpy.append(picks, times.size - 1) if picks[-1] != times.size - 1 else picks
+    path, s, worst = result.path, 0.0, 0.0
+    for position in _numpy.asarray(traj.position, dtype=float)[picks]:
+        s = float(path.closest(position, s_hint=s))
+        worst = max(worst, float(_numpy.asarray(path.point(s), dtype=float)[2] - position[2]))
+    return worst
+
+
 def wingtip_heights(model, states) -> _numpy.ndarray:
     """The left wing tip's height above the trunk's centre (m) at each state (the outermost primary's tip)."""
     layout = model.layout
@@ -467,6 +487,7 @@ def summarize(result) -> dict:
         "strouhal_number": strouhal_number(result),
         "max_bank_deg": float(_numpy.abs(bank).max()) if bank.size else None,
         "max_bank_error_deg": float(_numpy.abs(bank - desired_bank).max()) if bank.size else None,
+        "max_sink_below_path_m": sink_below_path(result),
         "reference": result.reference,
         "per_beat": [
             {
