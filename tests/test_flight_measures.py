@@ -1,0 +1,70 @@
+"""The summary's flight measures (issue 12): bank, which beats are cruise, beats at a duration bound, cruise frequency.
+
+Each against an independent reference: scipy's Euler angles for the bank, the
+path's own speed, curvature and slope for the cruise beats, hand-made beat
+records for the counts.
+"""
+
+from types import SimpleNamespace
+
+import numpy
+import pytest
+from scipy.spatial.transform import Rotation
+
+from workbench import results
+from workbench.path import load_scenario
+
+
+@pytest.fixture(scope="module")
+def full_path():
+    return load_scenario("eagle-full").path
+
+
+def test_bank_is_the_roll_of_yaw_pitch_roll_angles():
+    rng = numpy.random.default_rng(3)
+    yaw = rng.uniform(-180, 180, 50)
+    pitch = rng.uniform(-80, 80, 50)
+    roll = rng.uniform(-179, 179, 50)
+    quats = Rotation.from_euler("ZYX", numpy.column_stack([yaw, pitch, roll]), degrees=True).as_quat()  # (x, y, z, w)
+    assert numpy.allclose(results.bank_angles(quats), roll, atol=1e-9)
+    # left wing up is positive: a roll about the forward axis x raises +y (the left wing)
+    assert results.bank_angles(Rotation.from_euler("x", 30, degrees=True).as_quat()) == pytest.approx(30.0)
+
+
+def _beats(s_values, frequencies=None, bounds=None):
+    frequencies = frequencies if frequencies is not None else [3.0] * len(s_values)
+    bounds = bounds if bounds is not None else [(0.1, 1.0)] * len(s_values)
+    return [SimpleNamespace(s=s, frequency=f, duration=1.0 / f, duration_bounds=b) for s, f, b in zip(s_values, frequencies, bounds)]
+
+
+def test_cruise_beats_are_fast_straight_and_level(full_path):
+    # eagle-full: s = 2 climbs at 4.5 m/s, 18 is the level cruise at 11.9 m/s before the turn,
+    # 30 is in the 30° turn (radius v²/(g tan 30°) = 25 m: curvature 0.04 /m), 50 is in the 15° descent
+    beats = _beats([2.0, 18.0, 30.0, 50.0])
+    assert results.cruise_beats(full_path, beats).tolist() == [False, True, False, False]
+    s = numpy.linspace(0, full_path.length, 300)
+    by_hand = (
+        (numpy.asarray(full_path.speed(s)) >= 0.9 * 11.9)
+        & (numpy.asarray(full_path.curvature(s)) < 0.02)
+        & (numpy.abs(numpy.asarray(full_path.tangent(s))[:, 2]) < 0.1)
+    )
+    assert results.cruise_beats(full_path, _beats(list(s))).tolist() == by_hand.tolist()
+    assert results.cruise_beats(full_path, []).size == 0
+
+
+def test_cruise_frequency_is_the_median_of_the_cruise_beats(full_path):
+    beats = _beats([2.0, 17.8, 18.0, 18.2, 50.0], frequencies=[9.0, 3.0, 4.0, 8.0, 9.0])
+    assert results.cruise_frequency(full_path, beats) == 4.0
+    # without cruise beats, every beat's median
+    assert results.cruise_frequency(full_path, _beats([2.0, 50.0], frequencies=[2.0, 6.0])) == 4.0
+
+
+def test_beats_at_a_duration_bound_count_only_cruise_beats(full_path):
+    lo, hi = 0.1724, 0.5172
+    durations = [lo, hi, 0.3, lo * 1.0005, lo]  # the last is a climbing beat
+    beats = [
+        SimpleNamespace(s=s, frequency=1.0 / d, duration=d, duration_bounds=(lo, hi))
+        for s, d in zip([18.0, 18.1, 18.2, 18.3, 2.0], durations)
+    ]
+    run = SimpleNamespace(beats=beats, path=full_path)
+    assert results._at_bounds(run) == 3  # at lo, at hi, and within 0.1 % of lo; not 0.3 s, not the climb
