@@ -85,7 +85,7 @@ class PathDemands:
         return -self.along_force_per_weight > self.drag_per_weight_max
 
     def time_beyond_gliding(self) -> float:
-        """Seconds of the path (at its speeds) where gliding can give neither the lift or the braking asked for."""
+        """Seconds of the path (at its speeds) where gliding cannot give the lift or the braking asked for."""
         beyond = self.beyond_gliding_lift | self.beyond_gliding_braking
         dt = numpy.diff(self.time)
         return float(dt[beyond[:-1] | beyond[1:]].sum())
