@@ -65,7 +65,7 @@ def test_mm_outer_solve_skew():
     numpy.testing.assert_allclose(evaluate(lambda v: sp.mm(b, v), c), [[b @ c]], atol=1e-14)  # 1-D numpy on the left: a row
     numpy.testing.assert_allclose(evaluate(lambda a: sp.mm(a, A), A), A @ A, atol=1e-13)
     numpy.testing.assert_array_equal(sp.outer(b, c), numpy.outer(b, c))
-    numpy.testing.assert_allclose(evaluate(lambda v: sp.outer(v, v), b), numpy.outer(b, b), atol=1e-14)  # (a numpy operand beside a CasADi one is not supported)
+    numpy.testing.assert_allclose(evaluate(lambda v: sp.outer(v, v), b), numpy.outer(b, b), atol=1e-14)
     numpy.testing.assert_allclose(sp.solve(A, b), numpy.linalg.solve(A, b), rtol=1e-12)
     numpy.testing.assert_allclose(evaluate(lambda v: sp.solve(A, v), b), numpy.linalg.solve(A, b)[:, None], rtol=1e-10)
     numpy.testing.assert_allclose(sp.skew(b) @ c, numpy.cross(b, c), rtol=1e-14)
@@ -178,7 +178,8 @@ def test_a_numpy_operand_beside_a_casadi_one_takes_the_casadi_path():
         (sp.solve, (A, b), 1),
         (sp.quat_multiply, (qa, qb), 0),
         (sp.quat_multiply, (qa, qb), 1),
-        (sp.outer, (b, vec(4)), 1),  # (a CasADi first operand beside a numpy second is not supported)
+        (sp.outer, (b, vec(4)), 1),
+        (sp.outer, (b, vec(4)), 0),  # a CasADi column times a numpy vector's transpose (failed before)
     ]
     for fun, numeric, k in cases:
         want = fun(*numeric)

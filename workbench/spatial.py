@@ -133,8 +133,9 @@ def mm(a, b):
 
 def outer(a, b):
     """Outer product ``a b^T`` of two vectors: ``(n, m)``."""
-    if np.is_casadi(a, b):
-        return _ca.mtimes(as_vector(a), as_vector(b).T)
+    if np.is_casadi(a, b):  # a numpy vector becomes a column too (its .T would be a no-op on (n,))
+        column = lambda x: as_vector(x) if np.is_casadi(x) else as_vector(x).reshape(-1, 1)  # noqa: E731
+        return _ca.mtimes(column(a), column(b).T)
     return _numpy.outer(a, b)
 
 
