@@ -378,3 +378,17 @@ def test_new_bird_and_new_path_reject_bad_input_in_one_line(tmp_path, capsys, ar
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err and err.count("\n") == 1
     assert not out.exists()
+
+
+@pytest.mark.parametrize("weight", ["w_v", "w_v=", "w_q=1", "w_v=-2", "w_v=fast"])
+def test_fly_refuses_a_bad_weight_before_any_work(weight, tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("workbench.simulate.build", _stop_at_build)
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--weight", weight, "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--weight" in err and "stopped at the build" not in err
+
+
+def test_fly_takes_a_weight(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("workbench.simulate.build", _stop_at_build)
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--weight", "w_v=100", "--weight", "w_p=500", "--out", str(tmp_path)]) == 2
+    assert "stopped at the build" in capsys.readouterr().err  # the weights passed every check

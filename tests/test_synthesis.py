@@ -223,3 +223,22 @@ def test_annealing_finds_a_cruise_beat_that_flies(eagle_sim):
     weight = float(load_bird("eagle").mass) * 9.81
     lift = traj.aero_force[:, 2].mean() / weight
     assert 0.8 < lift < 1.3, lift
+
+
+def test_weights_replace_the_bird_files_and_judge_every_beat(tmp_path, eagle_sim):
+    """SynthesisSettings.weights: each beat's E is the weighted sum of its own terms with the replaced weights; fingerprinted."""
+    run = synthesis.synthesize("eagle", "eagle-cruise", iterations=4, seed=2, max_beats=2, weights={"w_v": 100}, out=tmp_path, simulator=eagle_sim)
+    w = np.array([1000.0, 100.0, 300.0, 2.0, 1.0, 100.0])  # eagle.toml's Table 2 weights, w_v 10 -> 100
+    for beat in run.beats:
+        assert beat.value == pytest.approx(float(np.asarray(beat.terms) @ w), rel=1e-12)
+    summary = run.summary()
+    assert summary["weights"]["w_v"] == 100.0 and summary["weights"]["w_p"] == 1000.0
+    assert summary["settings"]["weights"] == {"w_v": 100.0}
+    assert "weights" not in synthesis.SynthesisSettings().fingerprint()  # the default keeps old checkpoints resumable
+    problem = synthesis.first_beat_problem(eagle_sim, "eagle-cruise", synthesis.SynthesisSettings(weights={"w_v": 100}))
+    assert problem.objective_weights.w_v == 100.0 and problem.objective_weights.w_r == 300.0
+    with pytest.raises(synthesis.CheckpointError, match="settings"):
+        synthesis.synthesize("eagle", "eagle-cruise", iterations=4, seed=2, max_beats=2, out=tmp_path, resume=True, simulator=eagle_sim)
+    for bad, match in (({"w_q": 1.0}, "one of w_p"), ({"w_v": -1.0}, "weights.w_v"), ({"w_v": float("nan")}, "weights.w_v"), (3, "mapping")):
+        with pytest.raises(synthesis.ParameterError, match=match):
+            synthesis.SynthesisSettings(weights=bad)

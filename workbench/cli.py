@@ -482,6 +482,7 @@ def fly_path(
     max_beats: int | None = None,
     optimizer: str = "anneal",
     optimizer_options: dict | None = None,
+    weights: dict | None = None,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
 
@@ -505,7 +506,7 @@ def fly_path(
             raise ParameterError(option, value, f"a whole number of {what} >= 1")
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise ParameterError("--slowdown", slowdown, "a positive factor")
-    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options)
+    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights)
     scenario = load_scenario(path_name)
     bird = load_bird(bird_name if bird_name is not None else scenario.bird)
     out_dir = Path(out_dir) if out_dir is not None else Path("results") / Path(str(bird_name or scenario.bird)).stem / Path(path_name).stem
@@ -519,15 +520,18 @@ def fly_path(
     return _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown)
 
 
-def _settings(iterations, seed, workers, max_beats, optimizer, options):
+def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None):
     """The synthesis settings of the command line, checked (an unknown optimizer or option is exit 2)."""
     from workbench.errors import ParameterError
     from workbench.synthesis import SynthesisSettings
 
     try:
-        return SynthesisSettings(iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {})
+        return SynthesisSettings(
+            iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {}, weights=weights or None
+        )
     except ParameterError as e:
-        raise ParameterError(f"--{e.parameter.replace('_', '-')}", e.value, e.expected) from None
+        name = "weight" if e.parameter.startswith("weights") else e.parameter.replace("_", "-")
+        raise ParameterError(f"--{name}", e.value, e.expected) from None
 
 
 def _optimizer_options(pairs) -> dict:
@@ -544,6 +548,22 @@ def _optimizer_options(pairs) -> dict:
         except json.JSONDecodeError:
             options[key] = value
     return options
+
+
+def _weights(pairs) -> dict:
+    """``--weight NAME=VALUE`` pairs (``w_v=100``) as a mapping; the names and numbers are checked by SynthesisSettings."""
+    from workbench.errors import ParameterError
+
+    weights = {}
+    for pair in pairs or ():
+        key, sep, value = pair.partition("=")
+        try:
+            weights[key] = float(value) if sep and key else None
+        except ValueError:
+            weights[key] = None
+        if weights[key] is None:
+            raise ParameterError("--weight", pair, "NAME=NUMBER with NAME one of w_p, w_v, w_r, w_w, w_u, w_f, e.g. w_v=100")
+    return weights
 
 
 def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown) -> list[Path]:
@@ -725,6 +745,9 @@ def _parser() -> argparse.ArgumentParser:
         "--optimizer", default="anneal", help="who chooses each wingbeat: anneal (section 5.2, the default), ipopt, ipopt-ms or hybrid (see workbench compare)"
     )
     fly_cmd.add_argument("--optimizer-option", action="append", metavar="KEY=VALUE", help="an option of the optimizer (repeatable), e.g. max_iterations=40")
+    fly_cmd.add_argument(
+        "--weight", action="append", metavar="NAME=VALUE", help="an objective weight replacing the bird file's (section 5.1; repeatable), e.g. w_v=100"
+    )
 
     compare_help = "fly the first wingbeats of a path once per optimizer from the same start; comparison.json and comparison.png"
     compare = commands.add_parser("compare", help=compare_help, description=compare_help)
@@ -796,6 +819,7 @@ def main(argv: list[str] | None = None) -> int:
             written = fly_path(
                 bird, args.path, args.out, seed=args.seed, iterations=args.iterations, resume=args.resume, force=args.force, workers=args.workers,
                 animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
+                weights=_weights(args.weight),
             )
             complete = True
         elif args.command == "compare":

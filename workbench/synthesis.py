@@ -65,7 +65,7 @@ import numpy as _numpy
 
 from workbench import results
 from workbench.anneal import STEP, TEMPERATURE_SCALE
-from workbench.birds import Bird, load_bird
+from workbench.birds import Bird, ObjectiveWeights, load_bird
 from workbench.errors import ParameterError, SimulationDiverged, WorkbenchError
 from workbench.objective import TERMS, evaluate
 from workbench.optimize import Annealing, make_optimizer
@@ -121,11 +121,14 @@ class SynthesisSettings:
     start_beat: tuple | None = None  #: the first beat's annealing start (27 or 17 values); default the bird's default beat
     optimizer: str = "anneal"  #: which optimizer chooses each beat (workbench.optimize.OPTIMIZERS)
     optimizer_options: tuple = ()  #: its options as (name, value) pairs (annealing's are the fields above)
+    weights: tuple | None = None  #: objective weights replacing the bird file's (§5.1), as (name, value) pairs or a mapping, e.g. ``{"w_v": 100}``; None: the file's (Table 2)
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
         object.__setattr__(self, "optimizer_options", tuple(sorted((str(k), v) for k, v in options)))
         self.make_optimizer()  # an unknown optimizer or option fails here, before any simulation
+        if self.weights is not None:
+            object.__setattr__(self, "weights", _weight_overrides(self.weights))
         if self.start_beat is not None:
             vec = self.start_beat.to_vector() if isinstance(self.start_beat, WingbeatParams) else self.start_beat
             object.__setattr__(self, "start_beat", tuple(float(v) for v in WingbeatParams.from_vector(vec).to_vector()))
@@ -149,7 +152,15 @@ class SynthesisSettings:
             d.pop("optimizer"), d.pop("optimizer_options")
         else:
             d["optimizer_options"] = {k: v for k, v in self.optimizer_options}
+        if self.weights is None:  # the bird file's: as runs before this field, whose checkpoints resume
+            d.pop("weights")
+        else:
+            d["weights"] = dict(self.weights)
         return d
+
+    def objective_weights(self, bird: Bird) -> ObjectiveWeights:
+        """The weights the beats are judged with: the bird file's (Table 2), with :attr:`weights` replacing some."""
+        return bird.weights if self.weights is None else dataclasses.replace(bird.weights, **dict(self.weights))
 
     def annealing(self) -> Annealing:
         """The annealing these settings describe (§5.2): the default optimizer, and the fallback of the others."""
@@ -162,6 +173,29 @@ class SynthesisSettings:
                 raise ParameterError("optimizer_options", dict(self.optimizer_options), "none for anneal (its options are iterations, step, temperature_scale)")
             return self.annealing()
         return make_optimizer(self.optimizer, annealing=self.annealing(), **dict(self.optimizer_options))
+
+
+def _weight_overrides(weights) -> tuple:
+    """``weights`` (a mapping, (name, value) pairs or ObjectiveWeights) as sorted (name, value) pairs, each checked."""
+    names = [f.name for f in dataclasses.fields(ObjectiveWeights)]
+    if isinstance(weights, ObjectiveWeights):
+        weights = dataclasses.asdict(weights)
+    try:
+        pairs = dict(weights.items() if hasattr(weights, "items") else weights)
+    except (TypeError, ValueError):
+        raise ParameterError("weights", weights, f"a mapping of some of {', '.join(names)} to numbers") from None
+    out = []
+    for name, value in sorted(pairs.items()):
+        if name not in names:
+            raise ParameterError("weights", name, f"one of {', '.join(names)}")
+        try:
+            number = float(value)
+        except (TypeError, ValueError):
+            raise ParameterError(f"weights.{name}", value, "a finite number >= 0") from None
+        if not (math.isfinite(number) and number >= 0):
+            raise ParameterError(f"weights.{name}", value, "a finite number >= 0")
+        out.append((str(name), number))
+    return tuple(out)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -523,7 +557,7 @@ def synthesize(
         _numpy.concatenate(loop.outputs)[:, 3 : N_Y - 1],
         _numpy.concatenate(loop.outputs)[:, N_Y - 1],
     )
-    w = bird.weights
+    w = settings.objective_weights(bird)
     result = FlightResult(
         bird.name, scenario.name, settings, traj, tuple(loop.beats), loop.status, loop.wall, scenario.path, reference, loop.message, bird.limits,
         bird_file=str(bird.path), weights=(w.w_p, w.w_v, w.w_r, w.w_w, w.w_u, w.w_f),
@@ -562,6 +596,12 @@ class BeatProblem:
     route: FlightPath  #: the scenario's path (continued straight past its end) progress is measured on
     s_start: float  #: arc length on ``route`` closest to the bird at the restart
     forward: _numpy.ndarray | None = None  #: facing to keep on vertical path stretches (Appendix B)
+    weights: ObjectiveWeights | None = None  #: the objective's weights (``SynthesisSettings.objective_weights``); None: the bird file's
+
+    @property
+    def objective_weights(self) -> ObjectiveWeights:
+        """The weights a candidate is judged with: :attr:`weights`, or the bird file's (Table 2)."""
+        return self.bird.weights if self.weights is None else self.weights
 
     @property
     def sim(self) -> Simulator:
@@ -615,7 +655,7 @@ class BeatProblem:
         beat = vector if isinstance(vector, WingbeatParams) else self.beat(vector)
         traj = self.simulate(beat) if trajectory is None else trajectory
         beats, starts = ([self.prev, beat], [self.prev_start, self.T]) if self.prev is not None else ([beat], [self.T])
-        w = self.bird.weights if weights is None else weights
+        w = self.objective_weights if weights is None else weights
         return evaluate(traj, self.path, w, float(self.bird.mass), beats, starts, s_hint=0.0, window=self.window, previous_forward=self.forward)
 
     def objective(self, vector):
@@ -654,6 +694,7 @@ def _problem(sim, bird, scenario, path, wind, loop: _Loop, s_c, settings, symmet
         path,
         s_c,
         loop.forward,
+        settings.objective_weights(bird),
     )
 
 

@@ -307,7 +307,7 @@ class BeatModel:
         times = float(problem.t_s) + dt * _numpy.arange(self.horizon + M)
         steps = _numpy.minimum(_numpy.concatenate([b + _numpy.arange(M) for b in bounds[:-1]]), n_steps - 1)
         winds = _numpy.asarray(problem.wind.at(times[steps]), dtype=float).reshape(K * M, 3)
-        w = problem.bird.weights
+        w = problem.objective_weights
         return self.layout.pack(
             x0=problem.x0,
             first=1.0 if problem.prev is None else 0.0,

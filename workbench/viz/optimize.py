@@ -194,7 +194,7 @@ def _judged(problem, x, sharpness):
     """``(exact (6,), smooth (k, 6))`` weighted terms of candidate ``x``: one rollout, judged exactly and at each sharpness."""
     from workbench.objective import Smoothing, evaluate
 
-    w = problem.bird.weights
+    w = problem.objective_weights
     weights = numpy.array([w.w_p, w.w_v, w.w_r, w.w_w, w.w_u, w.w_f])
     try:
         traj = problem.simulate(x)
