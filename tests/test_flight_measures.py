@@ -31,6 +31,27 @@ def test_bank_is_the_roll_of_yaw_pitch_roll_angles():
     assert results.bank_angles(Rotation.from_euler("x", 30, degrees=True).as_quat()) == pytest.approx(30.0)
 
 
+def test_bank_about_the_flight_path_ignores_a_nose_up_flare():
+    """With the velocity, the bank is the lean of the trunk's up axis seen along the motion: a pitch about the
+    lateral axis does not change it (the yaw-pitch-roll roll of a 77° nose-up, 20°-banked trunk is not 20°)."""
+    rng = numpy.random.default_rng(5)
+    for _ in range(30):
+        bank, pitch, heading = rng.uniform(-170, 170), rng.uniform(-85, 85), rng.uniform(-180, 180)
+        # pitch about the trunk's lateral axis, then bank about the velocity (world x), then turn the whole to a heading
+        turn = Rotation.from_euler("z", heading, degrees=True)
+        trunk = turn * Rotation.from_euler("x", bank, degrees=True) * Rotation.from_euler("y", pitch, degrees=True)
+        velocity = turn.apply([7.0, 0.0, 0.0])
+        assert results.bank_angles(trunk.as_quat(), velocity) == pytest.approx(bank, abs=1e-9)
+    flare = Rotation.from_euler("x", 20, degrees=True) * Rotation.from_euler("y", -77, degrees=True)
+    assert abs(results.bank_angles(flare.as_quat()) - 20.0) > 5.0  # the yaw-pitch-roll reading is off at that pitch
+    inverted = Rotation.from_euler("x", 180, degrees=True).as_quat()
+    assert abs(results.bank_angles(inverted, [5.0, 0.0, 0.0])) == pytest.approx(180.0)
+    hover = Rotation.from_euler("ZX", [40, 25], degrees=True).as_quat()  # no velocity: the trunk's forward axis stands in
+    assert results.bank_angles(hover, [0.0, 0.0, 0.0]) == pytest.approx(25.0)
+    stack = numpy.stack([flare.as_quat(), inverted])
+    assert results.bank_angles(stack, [[5.0, 0, 0], [5.0, 0, 0]]).shape == (2,)
+
+
 def _beats(s_values, frequencies=None, bounds=None):
     frequencies = frequencies if frequencies is not None else [3.0] * len(s_values)
     bounds = bounds if bounds is not None else [(0.1, 1.0)] * len(s_values)

@@ -234,8 +234,8 @@ class Flight(NamedTuple):
         return _numpy.abs(p[:, 0:10] - p[:, 10:20]).max(axis=1) if p.size else _numpy.zeros(0)
 
     def bank_angle(self) -> _numpy.ndarray:
-        """The trunk's bank (roll about its forward axis, deg, left wing up positive) at every saved sample."""
-        return bank_angles(self.quaternion)
+        """The trunk's bank about its flight path (deg, left wing up positive, :func:`bank_angles`) at every saved sample."""
+        return bank_angles(self.quaternion, self.velocity)
 
     def drag_along_motion(self) -> tuple:
         """``(step times, aerodynamic force backward along the trunk's velocity (N))``: positive brakes the bird."""
@@ -323,10 +323,33 @@ def flight_segment(trajectory, start, end):
 # --- measures of a flight (§7, and the real birds') ---------------------------------------
 
 
-def bank_angles(quaternions) -> _numpy.ndarray:
-    """Bank (roll about the trunk's forward axis, deg, left wing up positive) of trunk orientations (..., 4)."""
-    x, y, z, w = _numpy.moveaxis(_numpy.asarray(quaternions, dtype=float), -1, 0)
-    return _numpy.degrees(_numpy.arctan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+def bank_angles(quaternions, velocities=None) -> _numpy.ndarray:
+    """Bank (deg, left wing up positive) of trunk orientations (..., 4).
+
+    With ``velocities`` (..., 3, world): the bank about the flight path, the
+    angle of the trunk's up axis from the vertical, seen along the velocity
+    (the aircraft's velocity-axis bank: where the lift leans). It stays
+    meaningful when the bird pitches its nose up to brake, and reads 180° for
+    a bird on its back. Where a velocity is ~0 the trunk's forward axis
+    stands in for it. Without: the roll of yaw-pitch-roll (ZYX) angles, the
+    same for level flight, but arbitrary as the pitch nears ±90° (a 77°
+    nose-up flare can read as a 93° roll).
+    """
+    q = _numpy.asarray(quaternions, dtype=float)
+    x, y, z, w = _numpy.moveaxis(q, -1, 0)
+    if velocities is None:
+        return _numpy.degrees(_numpy.arctan2(2 * (y * z + x * w), 1 - 2 * (x * x + y * y)))
+    R = rotation_matrices(q.reshape(-1, 4))
+    v = _numpy.asarray(velocities, dtype=float).reshape(-1, 3)
+    speed = _numpy.linalg.norm(v, axis=1, keepdims=True)
+    along = _numpy.where(speed > 1e-6, v / _numpy.where(speed > 1e-6, speed, 1.0), R[:, :, 0])
+    left = _numpy.cross([0.0, 0.0, 1.0], along)
+    size = _numpy.linalg.norm(left, axis=1, keepdims=True)
+    left = _numpy.where(size > 1e-9, left / _numpy.where(size > 1e-9, size, 1.0), R[:, :, 1])  # a vertical path: the trunk's own left
+    up = _numpy.cross(along, left)
+    trunk_up = R[:, :, 2]
+    bank = _numpy.degrees(_numpy.arctan2(-(trunk_up * left).sum(axis=1), (trunk_up * up).sum(axis=1)))
+    return bank.reshape(q.shape[:-1])
 
 
 def beat_end_states(result) -> _numpy.ndarray:
@@ -353,8 +376,8 @@ def bank_errors(result) -> tuple[_numpy.ndarray, _numpy.ndarray]:
     for b, v in zip(result.beats, velocity):
         s_end = min(float(b.s), float(result.path.length))
         speed = float(_numpy.linalg.norm(v))
-        desired.append(bank_angles(desired_orientation(result.path, s_end, speed, speed, 1.0)))
-    return bank_angles(layout.quaternion(ends)), _numpy.array(desired, dtype=float)
+        desired.append(bank_angles(desired_orientation(result.path, s_end, speed, speed, 1.0), result.path.tangent(s_end)))
+    return bank_angles(layout.quaternion(ends), velocity), _numpy.array(desired, dtype=float)
 
 
 def cruise_beats(path, beats) -> _numpy.ndarray:
@@ -485,7 +508,7 @@ def summarize(result) -> dict:
         "cruise_beats": int(cruise_beats(result.path, result.beats).sum()),
         "cruise_beats_at_a_duration_bound": _at_bounds(result),
         "strouhal_number": strouhal_number(result),
-        "max_bank_deg": float(_numpy.abs(bank).max()) if bank.size else None,
+        "max_bank_deg": float(_numpy.abs(bank_angles(traj.quaternion, traj.velocity)).max()) if len(traj.times) else None,  # every sample
         "max_bank_error_deg": float(_numpy.abs(bank - desired_bank).max()) if bank.size else None,
         "max_sink_below_path_m": sink_below_path(result),
         "reference": result.reference,
