@@ -19,6 +19,7 @@ dependencies:
   - imageio>=2.31         # animations: GIF
   - imageio-ffmpeg>=0.4.9 # animations: MP4 (bundles ffmpeg)
   - tqdm>=4.66            # progress bars of workbench fly
+  - pygltflib>=1.16       # workbench export --format glb
   # lessons
   - jupyterlab>=4
   - ipykernel>=6
@@ -34,3 +35,6 @@ dependencies:
   - voila>=0.5,<0.6
   # mutation testing (benchmarks/mutation.py)
   - mutmut==3.10.0
+  # test, from PyPI: Blender as a Python module is not on conda-forge
+  - pip:
+    - bpy>=4.2

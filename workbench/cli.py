@@ -26,6 +26,13 @@ renders Figure 5 (composite functions, phase transform), the bird's default
 wingbeat as PD targets, Figure 6 (blending two beats) and Figure 8 (lift and
 drag).
 
+  workbench export results/eagle/eagle-cruise --format glb
+
+writes the flight as glTF binary (flight.glb: every link and feather segment
+as a node, the motion sampled without aliasing the wingbeat, the paths as
+lines, y up, metres) or, with --format bvh, the 11 links as BVH (flight.bvh);
+both import into Blender with its default options (workbench.export).
+
   workbench new-bird gull --mass 0.28 --span 0.963 --wing-area 0.0986 --out gull.toml
   workbench new-path gull.toml --kind cruise --out gull-cruise.toml
 
@@ -685,6 +692,22 @@ def new_path(bird, kind, out, *, force=False) -> list[Path]:
     return [path]
 
 
+def export_module_samples() -> int:
+    """The export's default samples per wingbeat (:data:`workbench.export.SAMPLES_PER_BEAT`), for the help."""
+    from workbench.export import SAMPLES_PER_BEAT
+
+    return SAMPLES_PER_BEAT
+
+
+def export_flight(result_dir, fmt, out=None, rate=None) -> list[Path]:
+    """``workbench export``: one GLB or BVH file of a results folder's flight (:func:`workbench.export.export_flight`)."""
+    from workbench.export import export_flight as export
+
+    path, what = export(result_dir, fmt, out, rate)
+    _say(f"wrote {path}: {what}")
+    return [path]
+
+
 def _add_bird(command, default: str | None, default_text: str) -> None:
     """BIRD as a positional argument and as --bird, on every command (:func:`_bird`)."""
     what = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file"
@@ -769,6 +792,16 @@ def _parser() -> argparse.ArgumentParser:
     npth.add_argument("--out", type=Path, required=True, metavar="FILE", help="the scenario file to write (.toml; its name is the scenario's)")
     npth.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
 
+    export_help = "write a results folder's flight as glTF binary (GLB: links, feather segments, paths) or BVH (the 11 links), for Blender and the web"
+    export = commands.add_parser("export", help=export_help, description=export_help)
+    export.add_argument("result_dir", type=Path, metavar="RESULT_DIR", help="a results folder: workbench fly's or simulate's --out, or a shipped flight (lessons/data/flights/...)")
+    export.add_argument("--format", required=True, help="glb or bvh")
+    export.add_argument(
+        "--rate", type=float, default=None, metavar="HZ",
+        help=f"samples per second (default: {export_module_samples()} per the shortest wingbeat, or the saved states' rate if lower)",
+    )
+    export.add_argument("--out", type=Path, default=None, metavar="FILE", help="the file to write (default: RESULT_DIR/flight.glb or flight.bvh)")
+
     figures_help = "render Figures 5, 6 and 8 for one bird to PNG files"
     figures = commands.add_parser("figures", help=figures_help, description=figures_help)
     _add_bird(figures, "eagle", "eagle")
@@ -779,7 +812,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        bird = None if args.command == "new-bird" else _bird(args)
+        bird = None if args.command in ("new-bird", "export") else _bird(args)
         if args.command == "new-bird":
             written, complete = new_bird(
                 args.name, args.out, mass=args.mass, span=args.span, wing_area=args.wing_area, cruise_speed=args.cruise_speed,
@@ -800,6 +833,8 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "compare":
             names = [n.strip() for n in args.optimizers.split(",")] if args.optimizers else None
             written, complete = compare_optimizers(bird, args.path, args.out, beats=args.beats, iterations=args.iterations, seed=args.seed, optimizers=names), True
+        elif args.command == "export":
+            written, complete = export_flight(args.result_dir, args.format, args.out, args.rate), True
         elif args.command == "simulate":
             out = args.out or Path("results") / Path(bird).stem / "flight"
             written, complete = simulate_default_beats(

@@ -58,9 +58,12 @@ from workbench.spatial import rotation_matrices
 __all__ = [
     "ROW_COLORS",
     "TRAIL_COLORS",
+    "LINK_COLORS",
+    "DESIRED_PATH_COLOR",
     "VIEWS",
     "COLOR_MODES",
     "bird_meshes",
+    "link_shapes",
     "bird_scene",
     "render_bird",
     "wingtip_paths",
@@ -80,6 +83,9 @@ _TRUNK_COLOR = "#6e4b2e"
 _BONE_COLOR = "#d8c7a8"
 _BEAK_COLOR = "#e0a526"
 _SKY = ("#f4f7fb", "#8fb8e0")  # bottom, top of the background gradient
+
+#: The links' colours: the trunk (and head), the beak, every wing and tail bone (for other renderers: workbench.export).
+LINK_COLORS: Mapping[str, str] = {"trunk": _TRUNK_COLOR, "beak": _BEAK_COLOR, "bone": _BONE_COLOR}
 
 #: Camera directions (from the bird toward the camera) in the bird's heading
 #: frame: forward, left, up.
@@ -183,6 +189,15 @@ def _local_shapes(models: BirdModel):
     # Smooth point normals computed once here and rotated with each pose:
     # pyvista's smooth_shading would copy the mesh and break in-place updates.
     return {link: tuple(part.compute_normals(cell_normals=False, split_vertices=False, auto_orient_normals=True) for part in parts) for link, parts in shapes.items()}
+
+
+def link_shapes(bird) -> dict[str, tuple]:
+    """Each link's meshes in its own frame, as :func:`bird_meshes` places them: ``{link: (PolyData, ...)}``.
+
+    Triangulated, with smooth point normals (``point_data["Normals"]``); the
+    trunk's are ``(trunk, head, beak)``. For other renderers (:mod:`workbench.export`).
+    """
+    return _local_shapes(_models(bird))
 
 
 def _segment_bends(models: BirdModel, feather_state) -> dict[str, _numpy.ndarray]:
@@ -710,6 +725,8 @@ def animate_flight(
 
 
 _DESIRED_PATH_COLOR = "#1b1b1b"
+#: The desired path's colour (a thin dashed line in the animations).
+DESIRED_PATH_COLOR = _DESIRED_PATH_COLOR
 
 
 def _dashed_path(pv, desired_path, reach: float):
