@@ -50,15 +50,20 @@ files (BVH: Blender's scale 1), times seconds, BVH angles degrees.
 
 BVH's Euler angles follow its CHANNELS lines, the rotation being the product
 of the listed rotations in that order (``R = R_1 R_2 R_3``, intrinsic; the
-BVH convention, Blender's Euler order reversed): the trunk ``Yrotation
-Zrotation Xrotation`` (heading, pitch, bank in the y-up axes), every other
-joint ``Xrotation Yrotation Zrotation``, so a shoulder's three channels are
-its dihedral, minus its sweep and its twist (§4's joint order, Figure 2).
+BVH convention, Blender's Euler order reversed). The trunk's order is
+``Yrotation Zrotation Xrotation`` (heading, pitch, bank in the y-up axes);
+every other joint lists the axes of its own revolute joints first, in the
+tree's order (§4, Figure 2), so each channel is one joint angle of the model
+up to its sign: a shoulder ``X Y Z`` (dihedral, sweep, twist), an elbow or a
+wrist ``Y X Z``, a forearm twist or the tail's bend ``Z X Y``, the tail's
+twist ``X Y Z`` (:func:`euler_order`). The angles run on from frame to frame
+(no 360° jumps, and of Euler's two solutions the one nearer the last frame).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as _numpy
@@ -69,7 +74,7 @@ from workbench.model import bird_model
 from workbench.results import Flight, as_flight, load
 from workbench.skeleton import BONE_AXES, LINKS
 
-__all__ = ["FORMATS", "SAMPLES_PER_BEAT", "TO_Y_UP", "export_flight", "export_rate", "write_glb", "write_bvh", "sample_times", "states_at", "link_parents"]
+__all__ = ["FORMATS", "SAMPLES_PER_BEAT", "TO_Y_UP", "export_flight", "export_rate", "write_glb", "write_bvh", "sample_times", "states_at", "link_parents", "euler_order"]
 
 #: The formats ``workbench export`` writes.
 FORMATS = ("glb", "bvh")
@@ -482,8 +487,39 @@ def write_glb(flight, out, rate: float | None = None) -> Path:
 
 # --- BVH ----------------------------------------------------------------------------------
 
-#: Euler order (the CHANNELS line) of the root and of every other joint: see the module docstring.
-ROOT_ORDER, JOINT_ORDER = "YZX", "XYZ"
+#: Euler order (the CHANNELS line) of the root: heading, pitch, bank in the y-up axes.
+ROOT_ORDER = "YZX"
+
+
+def euler_order(skeleton, link: str) -> str:
+    """A BVH joint's Euler order: the axes (y up) of the revolute joints between its parent link and it, in tree order, then the rest."""
+    parents = link_parents(skeleton)
+    if parents[link] is None:
+        return ROOT_ORDER
+    bodies, i, stop = skeleton.tree.bodies, skeleton.links[link], skeleton.links[parents[link]]
+    axes = []
+    while i != stop:
+        axes.insert(0, "XYZ"[int(_numpy.argmax(_numpy.abs(TO_Y_UP @ _numpy.asarray(bodies[i].axis, dtype=float))))])
+        i = bodies[i].parent
+    order = "".join(dict.fromkeys(axes))
+    return order + "".join(a for a in "XYZ" if a not in order)
+
+
+def _continuous_euler(angles) -> _numpy.ndarray:
+    """Tait-Bryan angles (n, 3), rad, made continuous: per frame the solution ``(a, b, c)`` or ``(a + π, π - b, c + π)``
+    nearer the frame before, each angle shifted by whole turns toward it."""
+    out = _numpy.array(angles, dtype=float)
+    turn = 2.0 * math.pi
+    for k in range(1, len(out)):
+        a, b, c = out[k]
+        best = None
+        for candidate in (_numpy.array([a, b, c]), _numpy.array([a + math.pi, math.pi - b, c + math.pi])):
+            candidate = candidate + turn * _numpy.round((out[k - 1] - candidate) / turn)
+            distance = float(_numpy.abs(candidate - out[k - 1]).sum())
+            if best is None or distance < best[0]:
+                best = (distance, candidate)
+        out[k] = best[1]
+    return out
 
 
 def _bvh_hierarchy(model, parents) -> list[str]:
@@ -501,7 +537,7 @@ def _bvh_hierarchy(model, parents) -> list[str]:
         lines.append(f"{pad}{'JOINT' if parent else 'ROOT'} {name}")
         lines.append(f"{pad}{{")
         lines.append(f"{pad}  OFFSET {fmt(offset)}")
-        order = ROOT_ORDER if parent is None else JOINT_ORDER
+        order = euler_order(skeleton, name)
         rotations = " ".join(f"{axis}rotation" for axis in order)
         lines.append(f"{pad}  CHANNELS 6 Xposition Yposition Zposition {rotations}" if parent is None else f"{pad}  CHANNELS 3 {rotations}")
         for child in children[name]:
@@ -540,13 +576,14 @@ def write_bvh(flight, out, rate: float | None = None) -> Path:
     for name in _depth_first(parents):
         k = LINKS.index(name)
         rotation = TO_Y_UP @ R[:, k] @ TO_Y_UP.T  # the same rotation in the y-up axes of the whole file
-        order = ROOT_ORDER if parents[name] is None else JOINT_ORDER
-        angles = _numpy.unwrap(Rotation.from_matrix(rotation).as_euler(order, degrees=False), axis=0)  # continuous: no 360° jumps between frames
+        with warnings.catch_warnings():  # at gimbal lock scipy picks one of the equivalent solutions, and says so
+            warnings.simplefilter("ignore", UserWarning)
+            angles = _continuous_euler(Rotation.from_matrix(rotation).as_euler(euler_order(model.skeleton, name)))
         if parents[name] is None:
             columns.append(p[:, k] @ TO_Y_UP.T)
         columns.append(_numpy.degrees(angles))
     motion = _numpy.concatenate(columns, axis=1)
-    lines = ["HIERARCHY", *_bvh_hierarchy(model, parents), "MOTION", f"Frames: {len(times)}", f"Frame Time: {1.0 / rate:.9f}"]
+    lines = ["HIERARCHY", *_bvh_hierarchy(model, parents), "MOTION", f"Frames: {len(times)}", f"Frame Time: {1.0 / rate:.12g}"]
     lines += [" ".join(f"{v:.9f}" for v in row) for row in motion]
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
