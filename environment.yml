@@ -35,6 +35,4 @@ dependencies:
   - voila>=0.5,<0.6
   # mutation testing (benchmarks/mutation.py)
   - mutmut==3.10.0
-  # test, from PyPI: Blender as a Python module is not on conda-forge
-  - pip:
-    - bpy>=4.2
+# Not here: pyproject.toml's "blender" extra (bpy pins numpy<2; its own venv, see .ci/run).

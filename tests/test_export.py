@@ -129,6 +129,25 @@ def test_every_accessor_states_its_true_bounds(glb_at_saved_rate):
             assert _accessor(gltf, primitive.indices).max() < gltf.accessors[primitive.attributes.POSITION].count
 
 
+def test_the_meshes_normals_are_on_the_side_their_triangles_face(glb_at_saved_rate):
+    """glTF lights the side a normal is on, and a counter-clockwise triangle faces it: the two agree on every triangle mesh."""
+    gltf = pygltflib.GLTF2.load(str(glb_at_saved_rate))
+    checked = 0
+    for mesh in gltf.meshes:
+        for primitive in mesh.primitives:
+            if primitive.mode == pygltflib.LINES:
+                continue
+            points = _accessor(gltf, primitive.attributes.POSITION).astype(float)
+            normals = _accessor(gltf, primitive.attributes.NORMAL).astype(float)
+            triangles = _accessor(gltf, primitive.indices).reshape(-1, 3)
+            facing = np.cross(points[triangles[:, 1]] - points[triangles[:, 0]], points[triangles[:, 2]] - points[triangles[:, 0]])
+            # Smooth normals: each vertex's against the area-weighted facing of the triangles around it.
+            around = np.stack([sum(np.bincount(triangles[:, i], weights=facing[:, d], minlength=len(points)) for i in range(3)) for d in range(3)], axis=1)
+            assert np.all(np.sum(around * normals, axis=1) >= 0), mesh.name
+            checked += 1
+    assert checked > 60
+
+
 @pytest.mark.parametrize("sample", [0, 57, 140])
 def test_the_glb_poses_are_the_models_links_and_feather_corners(glb_at_saved_rate, flight, model, sample):
     """Node world matrices (composed from the file) against link_poses and FeatherGeometry, through the y-up axes."""

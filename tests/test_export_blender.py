@@ -4,6 +4,10 @@ Blender's importers turn the files' y-up axes back into Blender's z up
 (glTF: always; BVH: with its default forward -Z, up Y), so Blender's world is
 the workbench's (x forward at the start, z up, metres) and the link poses of
 :meth:`workbench.skeleton.Skeleton.link_poses` are compared as they are.
+
+bpy comes from the ``blender`` extra, in a venv of its own (its Python 3.11
+wheels pin numpy<2): ``pip install -e ".[blender]"``, as ``.ci/run`` does
+after the main run, where this file is skipped.
 """
 
 from __future__ import annotations

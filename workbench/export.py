@@ -245,7 +245,7 @@ class _Poses:
     widths outside and inside its shaft and its length, m.
     """
 
-    def __init__(self, model, states):
+    def __init__(self, model, states, with_feathers: bool = True):
         layout, skeleton, feathers = model.layout, model.skeleton, model.feathers
         parents = link_parents(skeleton)
         self.names = list(LINKS)
@@ -256,10 +256,10 @@ class _Poses:
         for k, x in enumerate(states):
             q, _, spread, feather_state = layout.split(x)
             poses = skeleton.link_poses(q)
-            geometry = feathers.geometry(q, spread, feather_state)
             R = [poses[n].rotation for n in LINKS]
             p = [poses[n].origin for n in LINKS]
-            for group, link, count, segments in _segment_names(geometry):
+            geometry = feathers.geometry(q, spread, feather_state) if with_feathers else None  # most of the time of a GLB
+            for group, link, count, segments in _segment_names(geometry) if with_feathers else ():
                 shafts, corners = geometry.shafts[group], geometry.corners[group]
                 R.extend(_frame(shafts[:, 1:] - shafts[:, :-1], corners[:, :, 0] - corners[:, :, 3]).reshape(-1, 3, 3))
                 p.extend(shafts[:, :-1].reshape(-1, 3))
@@ -304,12 +304,12 @@ def _quaternions(R) -> _numpy.ndarray:
     return q
 
 
-def _prepare(source, rate, include_end):
+def _prepare(source, rate, include_end, with_feathers=True):
     flight = _flight(source)
     model = _model(flight)
     rate = export_rate(flight, rate)
     times = sample_times(flight, rate, include_end=include_end)
-    return flight, model, rate, times, _Poses(model, states_at(flight, times))
+    return flight, model, rate, times, _Poses(model, states_at(flight, times), with_feathers)
 
 
 # --- GLB ----------------------------------------------------------------------------------
@@ -359,14 +359,29 @@ def _material(gltf, name: str, color: str, *, double_sided=False, unlit=False) -
     return len(gltf.materials) - 1
 
 
+def _facing_out(points, faces, normals) -> _numpy.ndarray:
+    """Vertex normals turned to the side the triangles face (glTF: counter-clockwise is the front).
+
+    VTK lights both sides, so the scene's smooth normals may point inward;
+    glTF viewers light the side the normal is on.
+    """
+    a, b, c = (points[faces[:, i]] for i in range(3))
+    face = _numpy.cross(b - a, c - a)
+    around = _numpy.zeros_like(points)
+    for i in range(3):
+        _numpy.add.at(around, faces[:, i], face)
+    return _numpy.where(_numpy.sum(around * normals, axis=1, keepdims=True) < 0, -normals, normals)
+
+
 def _triangles(buffer, mesh, material: int):
     """A glTF primitive of a triangulated pyvista mesh: positions, normals, indices."""
     import pygltflib as g
 
     faces = _numpy.asarray(mesh.faces).reshape(-1, 4)[:, 1:]
+    points = _numpy.asarray(mesh.points, dtype=float)
     attributes = g.Attributes(
-        POSITION=buffer.add(_numpy.asarray(mesh.points, dtype=float), g.VEC3, g.ARRAY_BUFFER),
-        NORMAL=buffer.add(_numpy.asarray(mesh.point_data["Normals"], dtype=float), g.VEC3, g.ARRAY_BUFFER),
+        POSITION=buffer.add(points, g.VEC3, g.ARRAY_BUFFER),
+        NORMAL=buffer.add(_facing_out(points, faces, _numpy.asarray(mesh.point_data["Normals"], dtype=float)), g.VEC3, g.ARRAY_BUFFER),
     )
     return g.Primitive(attributes=attributes, indices=buffer.add(faces.reshape(-1).astype(_numpy.uint32), g.SCALAR, g.ELEMENT_ARRAY_BUFFER), material=material)
 
@@ -394,7 +409,7 @@ def _feather_meshes(gltf, buffer, poses) -> dict[str, int]:
 
     materials = {row: _material(gltf, f"feather_{row}", color, double_sided=True) for row, color in ROW_COLORS.items()}
     out = {}
-    indices = buffer.add(_numpy.array([0, 1, 2, 0, 2, 3], dtype=_numpy.uint32), g.SCALAR, g.ELEMENT_ARRAY_BUFFER)
+    indices = buffer.add(_numpy.array([0, 2, 1, 0, 3, 2], dtype=_numpy.uint32), g.SCALAR, g.ELEMENT_ARRAY_BUFFER)  # counter-clockwise about +z
     for k, owner in enumerate(poses.feather_of):
         if owner is None or owner[1] in out:
             continue
@@ -569,7 +584,7 @@ def write_bvh(flight, out, rate: float | None = None) -> Path:
     """
     from scipy.spatial.transform import Rotation
 
-    flight, model, rate, times, poses = _prepare(flight, rate, include_end=False)
+    flight, model, rate, times, poses = _prepare(flight, rate, include_end=False, with_feathers=False)
     parents = link_parents(model.skeleton)
     R, p = poses.local()
     columns = []
