@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation, Slerp
 
-bpy = pytest.importorskip("bpy", reason="Blender as a Python module (pip install bpy, in the test extra) imports the exported files")
+bpy = pytest.importorskip("bpy", reason="Blender as a Python module imports the exported files: pip install -e \".[blender]\" in a venv of its own (bpy pins numpy<2)")
 
 from workbench import export, results  # noqa: E402 - after the skip
 from workbench.model import bird_model  # noqa: E402
