@@ -243,7 +243,7 @@ def test_the_default_rate_gives_every_beat_its_samples_unless_the_saved_states_a
     sparrow = results.load(FLIGHTS / "sparrow-full")
     assert export.SAMPLES_PER_BEAT / float(sparrow.beat_durations.min()) > 600
     assert export.export_rate(sparrow) == pytest.approx(100.0)  # its saved rate, the most it has
-    assert export.export_rate(flight, 250) == 250.0
+    assert export.export_rate(flight, 250) == 250.0 and export.export_rate(flight, np.int64(60)) == 60.0
 
 
 @pytest.mark.parametrize("rate", [0, -30.0, float("nan"), float("inf"), "fast", True])
@@ -417,6 +417,12 @@ def test_a_flight_of_another_bird_build_is_named(tmp_path, flight):
     arrays = dict(flight.arrays, names=flight.arrays["names"][:-1], states=flight.states[:, :-1])
     with pytest.raises(ParameterError, match="names"):
         export.write_bvh(results.Flight(arrays, flight.summary), tmp_path / "x.bvh")
+    arrays = {k: v for k, v in flight.arrays.items() if k != "times"}
+    with pytest.raises(ParameterError, match="times"):
+        export.export_flight(results.Flight(arrays, flight.summary), "glb", tmp_path / "x.glb")
+    with pytest.raises(ParameterError, match="bird"):
+        export.export_flight(results.Flight(flight.arrays, {"format_version": 1}), "glb", tmp_path / "x.glb")
+    assert not list(tmp_path.iterdir())
 
 
 def test_the_help_reads_as_plain_text(capsys):

@@ -63,6 +63,7 @@ twist ``X Y Z`` (:func:`euler_order`). The angles run on from frame to frame
 from __future__ import annotations
 
 import math
+import numbers
 import warnings
 from pathlib import Path
 
@@ -120,6 +121,8 @@ def _flight(source) -> Flight:
 
 def _model(flight: Flight):
     """The bird model that flew (its bird file if it still exists, else the bundled bird), checked against the saved states."""
+    if "bird" not in flight.summary:
+        raise ParameterError("summary.json: bird", None, "the name of the bird that flew")
     bird_file = flight.summary.get("bird_file")
     model = bird_model(bird_file if bird_file and Path(bird_file).is_file() else flight.bird)
     for key in ("times", "states", "names"):
@@ -153,7 +156,7 @@ def export_rate(flight, rate: float | None = None) -> float:
     Raises :class:`ParameterError` for a rate that is not a positive number.
     """
     if rate is not None:
-        if isinstance(rate, bool) or not isinstance(rate, (int, float)) or not math.isfinite(rate) or rate <= 0:
+        if isinstance(rate, bool) or not isinstance(rate, numbers.Real) or not math.isfinite(rate) or rate <= 0:
             raise ParameterError("rate", rate, "a positive sample rate in Hz (e.g. 120)")
         return float(rate)
     flight = _flight(flight)
@@ -620,6 +623,7 @@ def export_flight(source, format: str, out=None, rate: float | None = None) -> t
         raise ParameterError("--format", format, f"one of {', '.join(FORMATS)}")
     rate = export_rate(source, rate) if rate is not None else None  # checked before the folder is read
     flight = _flight(source)
+    _model(flight)  # the flight's arrays checked before anything is measured on them
     rate = export_rate(flight, rate)
     if out is None:
         if not isinstance(source, (str, Path)):
