@@ -35,4 +35,3 @@ dependencies:
   - voila>=0.5,<0.6
   # mutation testing (benchmarks/mutation.py)
   - mutmut==3.10.0
-# Not here: pyproject.toml's "blender" extra (bpy pins numpy<2; its own venv, see .ci/run).

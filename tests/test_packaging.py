@@ -13,8 +13,6 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: PyPI name -> conda-forge name, where they differ.
 CONDA_NAMES: dict[str, str] = {"pin": "pinocchio", "playwright": "playwright-python"}
-#: Extras installed in an environment of their own, not the conda one: bpy pins numpy<2 (pyproject.toml).
-SEPARATE_EXTRAS = ("blender",)
 
 
 def _requirement(text: str) -> tuple[str, str]:
@@ -26,9 +24,8 @@ def _requirement(text: str) -> tuple[str, str]:
 def pyproject_requirements() -> dict[str, str]:
     project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
     lines = list(project["dependencies"])
-    for name, extra in project["optional-dependencies"].items():
-        if name not in SEPARATE_EXTRAS:
-            lines += extra
+    for extra in project["optional-dependencies"].values():
+        lines += extra
     requirements = dict(_requirement(line) for line in lines)
     return {CONDA_NAMES.get(name, name): spec for name, spec in requirements.items()}
 
