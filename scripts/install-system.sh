@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The Debian packages the workbench needs beyond pip, on a fresh machine.
 #
-#   bash scripts/install-system.sh             # off-screen 3D (pyvista/VTK)
+#   bash scripts/install-system.sh             # off-screen 3D (pyvista/VTK), the grading sandbox
 #   bash scripts/install-system.sh --browser   # that, plus Chromium and fonts for tests/browser/
 #
 # Off-screen 3D: VTK renders without a display through EGL and Mesa's
@@ -9,6 +9,12 @@
 # libgl1-mesa-dri (the drivers, llvmpipe included) and libgl1 (the GL
 # dispatcher, for VTK's X window where a display exists). MP4 needs no
 # package: imageio-ffmpeg's wheel carries its own ffmpeg.
+#
+# Grading: bubblewrap (bwrap), the sandbox that `python -m workbench.grading
+# grade` runs every student submission in (its own user, no network, a
+# throwaway directory, read-only everything else; see
+# lessons/assignments/README.md). The grader refuses to run without it, and
+# tests/test_assignments.py grades, so it is always installed.
 #
 # Browser tests: Chromium at /usr/bin/chromium and fonts, so that JupyterLab,
 # the widgets and the figures render readable text in the screenshots (a bare
@@ -33,7 +39,7 @@ done
 
 installed() { dpkg-query -W -f='${Status}' "$1" 2>/dev/null | grep -q "install ok installed"; }
 
-wanted=(libegl1 libegl-mesa0 libgl1-mesa-dri libgl1)
+wanted=(libegl1 libegl-mesa0 libgl1-mesa-dri libgl1 bubblewrap)
 if "$browser"; then
     wanted+=(fonts-dejavu-core fonts-liberation)
 fi

@@ -110,7 +110,7 @@ def test_both_readme_commands_install_the_system_packages_first():
     assert main.startswith("bash scripts/install-system.sh &&") and "workbench fly " in main and "--path" in main
     assert tests.startswith("bash scripts/install-system.sh --browser &&")
     script = (ROOT / "scripts" / "install-system.sh").read_text()
-    for package in ("libegl1", "libegl-mesa0", "libgl1-mesa-dri", "chromium", "fonts-dejavu-core"):
+    for package in ("libegl1", "libegl-mesa0", "libgl1-mesa-dri", "bubblewrap", "chromium", "fonts-dejavu-core"):
         assert package in script, package
     subprocess.run(["bash", "-n", str(ROOT / "scripts" / "install-system.sh")], check=True)
     bad = subprocess.run(["bash", str(ROOT / "scripts" / "install-system.sh"), "--no-such-flag"], capture_output=True, text=True)
