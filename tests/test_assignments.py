@@ -289,24 +289,26 @@ def test_a_kernel_that_dies_before_its_first_reply_is_graded_again(tmp_path):
     notebook = nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell("x = 1")])
     path = tmp_path / "student.ipynb"
     nbformat.write(notebook, path)
+    (tmp_path / "autograder.zip").write_bytes(b"")
 
     class FlakyWorker:
         calls = 0
+        limits = None
 
-        def run(self, job, wall):
+        def run(self, job_dir, notebook, wall):
             FlakyWorker.calls += 1
             if FlakyWorker.calls == 1:
-                return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}
-            pathlib.Path(job["output_dir"], "results.json").write_text(json.dumps({"tests": [{"name": "q1", "score": 2}]}))
-            return "done", {"ok": True}
+                return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}, ""
+            assert (job_dir / "submission" / notebook).is_file() and (job_dir / "autograder.zip").is_file()
+            return "done", {"ok": True, "results": {"tests": [{"name": "q1", "score": 2}]}}, ""
 
     result = grader._grade_one(path, tmp_path / "autograder.zip", [grader.Question("q1", 2, 1)], 3, 60, FlakyWorker())
     assert FlakyWorker.calls == 2 and result.status == "graded" and result.scores == {"q1": 2.0}
 
     class DeadKernel(FlakyWorker):
-        def run(self, job, wall):
+        def run(self, job_dir, notebook, wall):
             DeadKernel.calls += 1
-            return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}
+            return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}, ""
 
     DeadKernel.calls = 0
     result = grader._grade_one(path, tmp_path / "autograder.zip", [grader.Question("q1", 2, 1)], 3, 60, DeadKernel())

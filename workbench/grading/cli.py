@@ -1,7 +1,7 @@
 """``python -m workbench.grading``: build the assignments and grade submissions.
 
     python -m workbench.grading build [NAME ...] [--out dist/assignments] [--no-run-tests]
-    python -m workbench.grading grade SUBMISSIONS_DIR --assignment NAME [--timeout S] [--out DIR]
+    python -m workbench.grading grade SUBMISSIONS_DIR --assignment NAME [--timeout S] [--out DIR] [--unsafe-no-sandbox]
     python -m workbench.grading list
 """
 
@@ -39,6 +39,11 @@ def _parser() -> argparse.ArgumentParser:
     g.add_argument("--timeout", type=float, default=grade_module.DEFAULT_TIMEOUT, help="seconds each cell and each test may run (default: %(default)s)")
     g.add_argument("--notebook-timeout", type=float, help="wall-clock seconds for a whole notebook (default: enough for every cell and test)")
     g.add_argument("--jobs", type=int, default=2, help="submissions graded at the same time (default: %(default)s)")
+    g.add_argument(
+        "--unsafe-no-sandbox",
+        action="store_true",
+        help="run submissions without the bubblewrap sandbox: as you, with your files and network (trusted notebooks only)",
+    )
 
     sub.add_parser("list", help="list the assignments")
     return parser
@@ -54,7 +59,7 @@ def main(argv=None) -> int:
         if args.command == "build":
             return _build(args)
         return _grade(args)
-    except (FileNotFoundError, ValueError, build_module.BuildError) as err:
+    except (FileNotFoundError, ValueError, build_module.BuildError, grade_module.SandboxUnavailable) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
 
@@ -77,7 +82,8 @@ def _grade(args) -> int:
     out = pathlib.Path(args.out or f"dist/grades/{args.assignment}")
     questions = grade_module.questions_of(autograder)
     possible = sum(q.points for q in questions)
-    print(f"grading {args.submissions} with {autograder} (timeout {args.timeout:g} s per cell and per test)", flush=True)
+    where = "UNSANDBOXED, as you (--unsafe-no-sandbox)" if args.unsafe_no_sandbox else "each in a bubblewrap sandbox"
+    print(f"grading {args.submissions} with {autograder} (timeout {args.timeout:g} s per cell and per test, {where})", flush=True)
     start = time.perf_counter()
 
     def progress(r):
@@ -93,6 +99,7 @@ def _grade(args) -> int:
         jobs=args.jobs,
         progress=progress,
         assignment=args.assignment,
+        unsafe_no_sandbox=args.unsafe_no_sandbox,
     )
     print(f"{len(results)} submissions in {time.perf_counter() - start:.0f} s: scores in {out / 'scores.csv'}, feedback in {out / 'feedback'}")
     return 0

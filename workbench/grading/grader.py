@@ -31,9 +31,7 @@ import json
 import os
 import pathlib
 import re
-import select
-import signal
-import subprocess
+import shutil
 import sys
 import tempfile
 import textwrap
@@ -41,9 +39,14 @@ import threading
 import time
 import zipfile
 
+from workbench.grading import sandbox
+from workbench.grading.sandbox import Limits, SandboxUnavailable
 from workbench.grading.worker import MARKER, SETUP_TAG
 
-__all__ = ["DEFAULT_TIMEOUT", "Question", "Result", "grade", "questions_of", "submissions_in", "write_report"]
+__all__ = ["DEFAULT_TIMEOUT", "Limits", "Question", "Result", "SandboxUnavailable", "check_sandbox", "grade", "questions_of", "submissions_in", "write_report"]
+
+#: The ``workbench`` package the sandbox sees (read-only) and runs the worker from.
+PACKAGE_DIR = pathlib.Path(__file__).resolve().parents[1]
 
 #: Seconds each cell and each test case of a submission may run.
 DEFAULT_TIMEOUT = 10.0
@@ -77,6 +80,9 @@ class Result:
     outputs: dict[str, str] = dataclasses.field(default_factory=dict)  # otter's report per question
     cell_errors: list[str] = dataclasses.field(default_factory=list)
     seconds: float = 0.0
+    cells_stopped: int = 0  # student cells stopped at the per-cell time limit
+    cells_raised: int = 0  # student cells that ended in another error
+    processes_killed: int = 0  # processes the notebook started that the grader killed
 
     @property
     def total(self) -> float:
@@ -161,93 +167,67 @@ def _notebook_file_name(nb, path: pathlib.Path) -> str:
     return path.with_suffix(".ipynb").name
 
 
-# --- workers ------------------------------------------------------------------------------
+# --- running one job ---------------------------------------------------------------------------
 
 
-def _descendants(pid: int) -> list[int]:
-    """Process ids of all descendants of ``pid``, children first (Linux ``/proc``; [] elsewhere).
+class _Runner:
+    """Runs the worker for one job at a time: in a sandbox of its own (slot ``slot``), or bare if unsafe."""
 
-    A kernel stuck in compiled code holds the GIL, so it cannot notice that
-    its parent is gone and exit by itself: it must be killed too.
-    """
-    children: dict[int, list[int]] = {}
-    for entry in pathlib.Path("/proc").glob("[0-9]*/stat"):
-        try:
-            stat = entry.read_text()
-        except OSError:
-            continue
-        fields = stat.rsplit(")", 1)[-1].split()  # after "pid (command)": state, ppid, ...
-        children.setdefault(int(fields[1]), []).append(int(entry.parent.name))
-    found, todo = [], [pid]
-    while todo:
-        for child in children.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
-    return found
+    def __init__(self, slot: int, sandboxed: bool = True, limits: Limits | None = None):
+        self.slot = slot
+        self.sandboxed = sandboxed
+        self.limits = limits
+        self.bwrap = sandbox.find_bwrap() if sandboxed else None
 
-
-class _Worker:
-    """One ``python -m workbench.grading.worker`` process, started on first use and after a kill."""
-
-    def __init__(self):
-        self.process: subprocess.Popen | None = None
-
-    def _start(self):
-        self.process = subprocess.Popen(
-            [sys.executable, "-m", "workbench.grading.worker"],
-            stdin=subprocess.PIPE,
-            stdout=subprocess.PIPE,
-            stderr=subprocess.DEVNULL,
-            bufsize=0,  # unbuffered: what select() sees ready is all there is to read
-            start_new_session=True,  # a Ctrl-C meant for the grader does not hit it: the grader ends it
-            env=dict(os.environ, PYTHONWARNINGS="ignore", MPLBACKEND="Agg"),
+    def _command(self, job_dir: pathlib.Path, limits: Limits) -> tuple[list[str], dict | None]:
+        worker = [sys.executable, "-m", "workbench.grading.worker"]
+        if not self.sandboxed:
+            return worker, dict(os.environ, PYTHONWARNINGS="ignore", MPLBACKEND="Agg")
+        command = sandbox.sandbox_command(
+            worker, bwrap=self.bwrap, package_dir=str(PACKAGE_DIR), job_dir=str(job_dir), env=sandbox.sandbox_env(), limits=limits, slot=self.slot
         )
+        return command, None
 
-    def kill(self):
-        """End the worker and every process it started (its kernel runs in a session of its own)."""
-        if self.process is not None:
-            for pid in [*_descendants(self.process.pid), self.process.pid]:
+    def job(self, job_dir: pathlib.Path, notebook: str) -> dict:
+        """The job line for a submission ``job_dir/submission/notebook``, in the paths the worker sees."""
+        if self.sandboxed:
+            inside, out = sandbox.JOB_DIR, f"{sandbox.TMP_DIR}/out"
+        else:
+            inside, out = str(job_dir), str(job_dir / "out")
+        return {"submission": f"{inside}/submission/{notebook}", "autograder": f"{inside}/autograder.zip", "output_dir": out}
+
+    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float):
+        """Grade one prepared job; ``(state, answer, detail)``, state "done", "timeout", "output-limit" or "died"."""
+        limits = self.limits or Limits(cpu_seconds=wall_seconds)
+        command, env = self._command(job_dir, limits)
+        line = (json.dumps(self.job(job_dir, notebook)) + "\n").encode("utf-8")
+        finished = sandbox.run(command, line, wall_seconds, limits, env=env, sandboxed=self.sandboxed)
+        if finished.state != "exited":
+            return finished.state, None, ""
+        for raw in reversed(finished.stdout.decode("utf-8", errors="replace").splitlines()):
+            if raw.startswith(MARKER):
                 try:
-                    os.kill(pid, signal.SIGKILL)
-                except (ProcessLookupError, PermissionError):
-                    pass
-            self.process.wait()
-            self.process = None
+                    return "done", json.loads(raw[len(MARKER) :]), ""
+                except json.JSONDecodeError:
+                    break
+        bwrap_lines = [line for line in finished.stderr_tail.splitlines() if line.startswith(("bwrap:", "setpriv:", "prlimit:"))]
+        return "died", None, (bwrap_lines[-1] if bwrap_lines else f"exit code {finished.returncode}")
 
-    def close(self):
-        if self.process is not None:
-            try:
-                self.process.stdin.close()
-                self.process.wait(timeout=10)
-            except (OSError, subprocess.TimeoutExpired):
-                pass
-            self.kill()
 
-    def run(self, job: dict, wall_seconds: float):
-        """Send one job; ``("done", answer)``, ``("timeout", None)`` or ``("died", None)``."""
-        if self.process is None or self.process.poll() is not None:
-            self._start()
-        try:
-            self.process.stdin.write((json.dumps(job) + "\n").encode("utf-8"))
-        except OSError:
-            self.kill()
-            return "died", None
-        deadline = time.monotonic() + wall_seconds
-        stdout = self.process.stdout
-        while True:
-            remaining = deadline - time.monotonic()
-            if remaining <= 0:
-                self.kill()
-                return "timeout", None
-            ready, _, _ = select.select([stdout], [], [], remaining)
-            if not ready:
-                continue
-            line = stdout.readline().decode("utf-8", errors="replace")
-            if not line:  # end of file: the worker died
-                self.kill()
-                return "died", None
-            if line.startswith(MARKER):
-                return "done", json.loads(line[len(MARKER) :])
+def check_sandbox(sandboxed: bool = True) -> None:
+    """Start one empty sandbox; :class:`SandboxUnavailable` with bubblewrap's complaint if it cannot start."""
+    if not sandboxed:
+        return
+    bwrap = sandbox.find_bwrap()
+    limits = Limits(cpu_seconds=60)
+    with tempfile.TemporaryDirectory(prefix="workbench-grading-check-") as tmp:
+        os.chmod(tmp, 0o755)
+        probe = [sys.executable, "-c", "import os, workbench.grading.worker; open('/tmp/probe', 'w').close(); print('ok', os.getuid())"]
+        command = sandbox.sandbox_command(probe, bwrap=bwrap, package_dir=str(PACKAGE_DIR), job_dir=tmp, env=sandbox.sandbox_env(), limits=limits)
+        finished = sandbox.run(command, b"", 60, limits)
+    if finished.state != "exited" or finished.returncode != 0 or not finished.stdout.startswith(b"ok "):
+        tail = finished.stderr_tail.strip().splitlines()[-3:]
+        raise SandboxUnavailable(f"the grading sandbox does not start here ({finished.state}, exit code {finished.returncode}): {' | '.join(tail) or 'no message'}")
 
 
 #: How often a submission is graded again when its kernel dies before replying (a start failure).
@@ -255,7 +235,52 @@ KERNEL_START_RETRIES = 2
 _KERNEL_START_FAILURE = "Kernel died before replying to kernel_info"
 
 
-def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout, notebook_timeout, worker: _Worker) -> Result:
+def _cells_note(result: Result, timeout: float) -> str:
+    """One line naming the cells that were stopped, raised or left processes (``""`` if none)."""
+    parts = []
+    if result.cells_stopped:
+        parts.append(f"{result.cells_stopped} cell{'s' if result.cells_stopped != 1 else ''} stopped at the {timeout:g} s limit")
+    if result.cells_raised:
+        parts.append(f"{result.cells_raised} cell{'s' if result.cells_raised != 1 else ''} raised an error")
+    if result.processes_killed:
+        parts.append(f"{result.processes_killed} process{'es' if result.processes_killed != 1 else ''} the notebook started killed")
+    return "; ".join(parts)
+
+
+def _failure_note(state: str, answer: dict | None, detail: str, wall: float, limits: Limits | None) -> tuple[str, str]:
+    """``(status, note)`` of a submission that could not be graded."""
+    if state == "timeout":
+        return "timeout", f"grading stopped after {wall:g} s (the notebook never finished); its sandbox and every process in it were killed: 0 on every question"
+    if state == "output-limit":
+        return "error", f"the grading of this notebook printed more than {(limits or Limits(1)).output_bytes >> 20} MiB and was killed: 0 on every question"
+    if state == "died":
+        return "error", f"the grading process died on this submission ({detail}): 0 on every question"
+    error = str(answer.get("error"))
+    if "DeadKernelError" in error or "Kernel died" in error:
+        memory = (limits or Limits(1)).memory_bytes / 2**30
+        return "error", (
+            f"the kernel running the notebook died (a crash, os._exit, or a limit: {memory:g} GiB of memory, "
+            f"{wall:g} s of CPU): 0 on every question ({error[:200]})"
+        )
+    return "error", f"otter could not grade it ({error}): 0 on every question"
+
+
+def _write_job(nb, path: pathlib.Path, autograder: pathlib.Path, job_dir: pathlib.Path) -> str:
+    """The prepared notebook and a copy of the autograder in ``job_dir``, readable by the sandbox's user; the notebook's name."""
+    import nbformat
+
+    name = _notebook_file_name(nb, path)
+    (job_dir / "submission").mkdir()
+    nbformat.write(nb, job_dir / "submission" / name)
+    shutil.copyfile(autograder, job_dir / "autograder.zip")
+    for p in (job_dir, job_dir / "submission"):
+        p.chmod(0o755)
+    for p in (job_dir / "submission" / name, job_dir / "autograder.zip"):
+        p.chmod(0o644)
+    return name
+
+
+def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout, notebook_timeout, runner: _Runner) -> Result:
     start = time.perf_counter()
     student = path.stem
     zeros = {q.name: 0.0 for q in questions}
@@ -269,37 +294,40 @@ def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout,
     except ValueError as err:
         return finish(Result(student, path, zeros, "invalid", f"{path.name} is {err}: 0 on every question"))
 
-    import nbformat
-
     nb = _prepare(nb, timeout)
     code_cells = sum(cell.cell_type == "code" for cell in nb.cells)
     wall = notebook_timeout or STARTUP_ALLOWANCE + timeout * (code_cells + 2 * sum(q.tests for q in questions))
     with tempfile.TemporaryDirectory(prefix="workbench-grading-") as tmp:
-        workdir = pathlib.Path(tmp)
-        copy = workdir / "submission" / _notebook_file_name(nb, path)
-        copy.parent.mkdir()
-        nbformat.write(nb, copy)
-        job = {"submission": str(copy), "autograder": str(autograder), "output_dir": str(workdir)}
+        job_dir = pathlib.Path(tmp)
+        notebook = _write_job(nb, path, autograder, job_dir)
         for _ in range(1 + KERNEL_START_RETRIES):
-            state, answer = worker.run(job, wall)
+            state, answer, detail = runner.run(job_dir, notebook, wall)
             # A kernel that dies before its first reply has run none of the submission: a
             # machine hiccup (seen under load), not the student's doing. Grade it again.
             if not (state == "done" and not answer.get("ok") and _KERNEL_START_FAILURE in str(answer.get("error"))):
                 break
-        if state == "timeout":
-            return finish(Result(student, path, zeros, "timeout", f"grading stopped after {wall:g} s (the notebook never finished): 0 on every question"))
-        if state == "died":
-            return finish(Result(student, path, zeros, "error", "the grading process died on this submission: 0 on every question"))
-        if not answer.get("ok"):
-            return finish(Result(student, path, zeros, "error", f"otter could not grade it ({answer.get('error')}): 0 on every question"))
-        report = json.loads((workdir / "results.json").read_text(encoding="utf-8"))
+    if state != "done" or not answer.get("ok"):
+        status, note = _failure_note(state, answer, detail, wall, getattr(runner, "limits", None))
+        return finish(Result(student, path, zeros, status, note))
 
     scores, outputs = dict(zeros), {}
-    for test in report.get("tests", []):
+    for test in (answer.get("results") or {}).get("tests", []):
         if test.get("name") in scores:
             scores[test["name"]] = float(test.get("score") or 0.0)
-            outputs[test["name"]] = test.get("output", "")
-    return finish(Result(student, path, scores, "graded", outputs=outputs, cell_errors=answer.get("cell_errors", [])))
+            outputs[test["name"]] = str(test.get("output", ""))
+    result = Result(
+        student,
+        path,
+        scores,
+        "graded",
+        outputs=outputs,
+        cell_errors=[str(e) for e in answer.get("cell_errors", [])],
+        cells_stopped=int(answer.get("cells_stopped", 0)),
+        cells_raised=int(answer.get("cells_raised", 0)),
+        processes_killed=int(answer.get("processes_killed", 0)),
+    )
+    result.note = _cells_note(result, timeout)
+    return finish(result)
 
 
 # --- the batch ----------------------------------------------------------------------------
@@ -322,6 +350,8 @@ def grade(
     jobs: int = 2,
     progress=None,
     assignment: str = "",
+    unsafe_no_sandbox: bool = False,
+    limits: Limits | None = None,
 ) -> list[Result]:
     """Grade every submission with the autograder zip; write the report to ``out`` (if given).
 
@@ -340,48 +370,64 @@ def grade(
         Wall-clock seconds for a whole notebook; by default enough for every
         cell and test to use its full ``timeout``, plus the start-up.
     jobs : int
-        Submissions graded at the same time (one worker process each).
+        Submissions graded at the same time (one sandbox each, at most
+        ``sandbox.MAX_SLOTS``).
     progress : callable, optional
         Called with each :class:`Result`, in submission order.
     assignment : str
         The assignment's name, for the feedback files.
+    unsafe_no_sandbox : bool
+        Run submissions without the sandbox, as the calling user with its
+        files and network (only the rlimits and the kill at the time limit
+        remain). For machines without bubblewrap, and trusted notebooks only.
+    limits : Limits, optional
+        The sandbox's resource limits; by default :class:`Limits` with
+        ``cpu_seconds`` the notebook's wall-clock limit.
 
     Returns
     -------
     list of Result, in the order of the submissions.
+
+    Raises
+    ------
+    SandboxUnavailable
+        Before grading anything, when bubblewrap is missing or its sandbox
+        does not start (unless ``unsafe_no_sandbox``).
     """
     if isinstance(submissions, (str, os.PathLike)):
         paths = submissions_in(submissions)
     else:
         paths = [pathlib.Path(p) for p in submissions]
+    if not 1 <= jobs <= sandbox.MAX_SLOTS:
+        raise ValueError(f"jobs must be in [1, {sandbox.MAX_SLOTS}], got {jobs}")
     autograder = pathlib.Path(autograder).resolve()
     questions = questions_of(autograder)
-    local, workers, lock = threading.local(), [], threading.Lock()
+    check_sandbox(sandboxed=not unsafe_no_sandbox)
+    local, lock, slots = threading.local(), threading.Lock(), iter(range(sandbox.MAX_SLOTS))
 
     def task(path):
-        worker = getattr(local, "worker", None)
-        if worker is None:
-            worker = local.worker = _Worker()
+        runner = getattr(local, "runner", None)
+        if runner is None:
             with lock:
-                workers.append(worker)
-        return _grade_one(path, autograder, questions, timeout, notebook_timeout, worker)
+                slot = next(slots)
+            runner = local.runner = _Runner(slot, sandboxed=not unsafe_no_sandbox, limits=limits)
+        return _grade_one(path, autograder, questions, timeout, notebook_timeout, runner)
 
     results = []
-    try:
-        with concurrent.futures.ThreadPoolExecutor(max_workers=max(1, jobs)) as pool:
-            for result in pool.map(task, paths):
-                results.append(result)
-                if progress is not None:
-                    progress(result)
-    finally:
-        for worker in workers:
-            worker.close()
+    with concurrent.futures.ThreadPoolExecutor(max_workers=jobs) as pool:
+        for result in pool.map(task, paths):
+            results.append(result)
+            if progress is not None:
+                progress(result)
     if out is not None:
         write_report(results, questions, out, assignment)
     return results
 
 
 # --- the report ------------------------------------------------------------------------------
+
+#: The CSV's columns counting what went wrong in a graded notebook's cells.
+CELL_COLUMNS = ("cells_stopped", "cells_raised", "processes_killed")
 
 
 def _number(x: float) -> str:
@@ -400,7 +446,7 @@ def feedback_text(result: Result, questions: list[Question], assignment: str = "
         if output and "All test cases passed!" not in output.splitlines()[0]:
             lines.append(textwrap.indent(output, "    "))
     if result.cell_errors:
-        lines += ["", "Cells that raised an error (grading went on after them):"]
+        lines += ["", "Cells that were stopped, raised an error or left processes running (grading went on after them):"]
         lines += [f"  - {line}" for line in result.cell_errors]
     return "\n".join(lines) + "\n"
 
@@ -410,7 +456,10 @@ def write_report(results: list[Result], questions: list[Question], out: str | os
 
     The CSV has one row per student: a column per question, ``total``,
     ``possible``, ``status`` (graded, invalid, timeout, error), the grading
-    ``seconds`` and a ``note`` saying what went wrong, if anything.
+    ``seconds``, the counts of ``cells_stopped`` (at the time limit),
+    ``cells_raised`` (another error) and ``processes_killed`` (started by the
+    notebook, killed by the grader), and a ``note`` saying what went wrong,
+    if anything.
     """
     out = pathlib.Path(out)
     (out / "feedback").mkdir(parents=True, exist_ok=True)
@@ -418,10 +467,11 @@ def write_report(results: list[Result], questions: list[Question], out: str | os
     csv_path = out / "scores.csv"
     with open(csv_path, "w", newline="", encoding="utf-8") as f:
         writer = csv.writer(f)
-        writer.writerow(["student", *(q.name for q in questions), "total", "possible", "status", "seconds", "note"])
+        writer.writerow(["student", *(q.name for q in questions), "total", "possible", "status", "seconds", *CELL_COLUMNS, "note"])
         for r in results:
             scores = (_number(r.scores.get(q.name, 0.0)) for q in questions)
-            writer.writerow([r.student, *scores, _number(r.total), _number(possible), r.status, f"{r.seconds:.1f}", r.note])
+            cells = (getattr(r, column) for column in CELL_COLUMNS)
+            writer.writerow([r.student, *scores, _number(r.total), _number(possible), r.status, f"{r.seconds:.1f}", *cells, r.note])
     for r in results:
         (out / "feedback" / f"{r.student}.txt").write_text(feedback_text(r, questions, assignment), encoding="utf-8")
     return csv_path

@@ -21,16 +21,109 @@ From then on, in that kernel,
 
 The limit is a ``SIGALRM`` timer, so it stops Python code (any loop written
 in a notebook) but not a single long call into compiled code; the grader's
-wall-clock limit per notebook is the safety net for that. Only the grader
-imports this module, in the grading kernel; physics modules never do.
+wall-clock limit per notebook is the safety net for that.
+
+Processes a cell starts do not outlive it: the kernel becomes their child
+subreaper (orphans are reparented to it, not to the sandbox's init), a
+watchdog thread kills every process the kernel started when the cell's time
+runs out (a cell waiting in ``os.system('sleep 300')`` holds no GIL but
+would not see the alarm until its child ends), and whatever a cell leaves
+running is killed when the cell ends. Each time it says so: the timeout's
+message counts the processes killed, and a cell that left processes behind
+gets a line starting with :data:`LEFTOVER_MARKER` in its output, which the
+worker reports (:mod:`workbench.grading.worker`).
+
+None of this defends against a submission that patches this module: the
+sandbox (:mod:`workbench.grading.sandbox`) is what bounds the time, the
+processes and the files of a hostile one. Only the grader imports this
+module, in the grading kernel; physics modules never do.
 """
 
 from __future__ import annotations
 
+import ctypes
+import os
+import pathlib
 import signal
 import sys
+import threading
+import time
 
-__all__ = ["GradingTimeout", "install_time_limits"]
+__all__ = ["LEFTOVER_MARKER", "GradingTimeout", "descendants", "install_time_limits", "kill_descendants"]
+
+#: Start of the line a cell's output gets when it left processes running.
+LEFTOVER_MARKER = "[workbench grading]"
+
+
+def descendants(pid: int) -> list[int]:
+    """Process ids of all live descendants of ``pid``, children first (Linux ``/proc``; [] elsewhere).
+
+    Zombies (killed, not yet reaped) are left out.
+    """
+    children: dict[int, list[int]] = {}
+    zombies = set()
+    for entry in pathlib.Path("/proc").glob("[0-9]*/stat"):
+        try:
+            stat = entry.read_text()
+        except OSError:
+            continue
+        fields = stat.rsplit(")", 1)[-1].split()  # after "pid (command)": state, ppid, ...
+        child = int(entry.parent.name)
+        children.setdefault(int(fields[1]), []).append(child)
+        if fields[0] in ("Z", "X"):
+            zombies.add(child)
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return [p for p in found if p not in zombies]
+
+
+def _command_line(pid: int) -> str:
+    try:
+        raw = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
+    except OSError:
+        return "?"
+    return " ".join(raw.decode("utf-8", errors="replace").split("\0")).strip()[:60] or "?"
+
+
+def kill_descendants() -> list[str]:
+    """SIGKILL every process this one started (and their children); their command lines.
+
+    Reaps what it killed (this process is their subreaper), so that a
+    ``wait`` in the notebook returns instead of blocking.
+    """
+    pids = descendants(os.getpid())
+    names = [_command_line(pid) for pid in pids]
+    for pid in pids:
+        try:
+            os.kill(pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    deadline = time.monotonic() + 2.0
+    while pids and time.monotonic() < deadline:
+        try:
+            reaped, _ = os.waitpid(-1, os.WNOHANG)
+        except ChildProcessError:
+            break
+        if reaped == 0:
+            time.sleep(0.01)
+    return names
+
+
+def _become_subreaper() -> None:
+    """Orphaned grandchildren are reparented to this process (Linux ``PR_SET_CHILD_SUBREAPER``)."""
+    try:
+        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)
+    except (OSError, AttributeError):
+        pass  # not Linux: processes that detach escape the per-cell kill, not the sandbox
+
+
+def _processes(names: list[str]) -> str:
+    count = f"{len(names)} process{'es' if len(names) != 1 else ''}"
+    shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
+    return f"{count} ({shown})"
 
 
 class GradingTimeout(Exception):
@@ -45,20 +138,48 @@ class _Limits:
     seconds: float = 10.0
     what: str | None = None  # what the armed timer is timing; None when disarmed
     fired: bool = False  # the timer has stopped ``what`` once already
+    deadline: float | None = None  # time.monotonic() at which ``what`` runs out; None when disarmed
+    killed: list[str] = []  # processes the watchdog killed since ``what`` was armed
+    wake = threading.Condition()
 
     @classmethod
     def arm(cls, what: str, seconds: float | None = None) -> None:
-        cls.what, cls.fired = what, False
+        seconds = cls.seconds if seconds is None else seconds
+        with cls.wake:
+            cls.what, cls.fired, cls.killed = what, False, []
+            cls.deadline = time.monotonic() + seconds
+            cls.wake.notify()
         # After the first alarm, one every second until disarmed: code that
         # swallows the first GradingTimeout (``except Exception``) gets another.
-        signal.setitimer(signal.ITIMER_REAL, cls.seconds if seconds is None else seconds, 1.0)
+        signal.setitimer(signal.ITIMER_REAL, seconds, 1.0)
 
     @classmethod
     def disarm(cls) -> float:
         """Stop the timer; the seconds it had left (0 if none was running)."""
-        cls.what = None
+        with cls.wake:
+            cls.what, cls.deadline = None, None
         remaining, _ = signal.setitimer(signal.ITIMER_REAL, 0)
         return remaining
+
+
+def _watchdog() -> None:
+    """Kill the processes of a cell or test whose time ran out (runs in a daemon thread).
+
+    The main thread may be blocked in a C call waiting for a child (``os.system``):
+    the alarm's handler runs only once that call returns, so the child dies here.
+    """
+    with _Limits.wake:
+        while True:
+            deadline = _Limits.deadline
+            if deadline is None:
+                _Limits.wake.wait()
+                continue
+            left = deadline - time.monotonic()
+            if left > 0:
+                _Limits.wake.wait(left)
+                continue
+            _Limits.killed += kill_descendants()
+            _Limits.deadline = None  # once per arming: the alarm's handler does the rest
 
 
 def _on_alarm(signum, frame):
@@ -70,6 +191,12 @@ def _on_alarm(signum, frame):
         # still reporting the first GradingTimeout. Let it finish.
         return
     _Limits.fired = True
+    killed = _Limits.killed + kill_descendants()
+    if killed:
+        raise GradingTimeout(
+            f"{what} did not finish within {_Limits.seconds:g} s and was stopped; "
+            f"the {_processes(killed)} it had started and was waiting for were killed"
+        )
     raise GradingTimeout(
         f"{what} did not finish within {_Limits.seconds:g} s and was stopped: "
         "look for a loop that never ends (a while loop whose condition never changes)"
@@ -102,6 +229,9 @@ def _before_cell(info=None):
 
 def _after_cell(result=None):
     _Limits.disarm()
+    left = kill_descendants()
+    if left:
+        print(f"{LEFTOVER_MARKER} this cell left {_processes(left)} running: killed when the cell ended", file=sys.stderr, flush=True)
 
 
 def install_time_limits(seconds: float) -> None:
@@ -120,6 +250,8 @@ def install_time_limits(seconds: float) -> None:
     _Limits.seconds = seconds
     if getattr(test_case.call_func, "__name__", "") != "_timed_call_func":
         signal.signal(signal.SIGALRM, _on_alarm)
+        _become_subreaper()
+        threading.Thread(target=_watchdog, name="grading-watchdog", daemon=True).start()
         test_case.call_func = _timed_call_func
         shell = get_ipython()
         if shell is not None:

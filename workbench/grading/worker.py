@@ -1,26 +1,34 @@
-"""``python -m workbench.grading.worker``: a process that grades submissions with ``otter run``.
+"""``python -m workbench.grading.worker``: grades submissions with ``otter run``, inside the sandbox.
 
-Importing otter takes seconds; a worker imports it once and then runs
-``otter run`` (:func:`otter.run.main`, the same code as the command line) for
-each job it reads from standard input, one JSON object a line::
+The grader (:mod:`workbench.grading.grader`) starts one worker per
+submission, in a sandbox of its own (:mod:`workbench.grading.sandbox`). The
+worker runs ``otter run`` (:func:`otter.run.main`, the same code as the
+command line) for each job it reads from standard input, one JSON object a
+line::
 
     {"submission": PATH, "autograder": ZIP, "output_dir": DIR}
 
 and answers each with one line on standard output, ``MARKER`` then JSON::
 
-    {"ok": true, "cell_errors": [...]}         otter wrote DIR/results.json
-    {"ok": false, "error": "..."}              otter failed; why
+    {"ok": true, "results": {...}, "cell_errors": [...], "cells_stopped": N,
+     "cells_raised": N, "processes_killed": N}       otter's results.json, and what went wrong in cells
+    {"ok": false, "error": "..."}                    otter failed; why
 
 Everything else the worker and its kernels print goes to standard error.
-The grader (:mod:`workbench.grading.grader`) owns the time limit: it kills a
-worker whose job runs too long and starts a new one.
+The grader owns the time limit: it kills the sandbox of a job that runs too
+long. Results come back as JSON on the pipe, never as a file or a pickle
+the grader would load: the sandbox's files are the student's.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import pathlib
+import re
 import sys
+
+from workbench.grading.kernel import LEFTOVER_MARKER
 
 MARKER = "@@workbench-grading@@ "
 
@@ -31,21 +39,51 @@ SETUP_TAG = "workbench_grading_setup"
 _OTTER_CELL_MARKERS = ("from otter import Notebook as notebook_", "from otter.execute import Checker", "import sys\nsys.path.append(")
 
 
-def cell_errors(executed) -> list[str]:
-    """One line per cell of the executed notebook that ended in an error (not otter's, not ours)."""
-    lines = []
+def _student_cells(executed):
+    """The code cells of the executed notebook that are the student's (not otter's, not ours)."""
     for cell in getattr(executed, "cells", None) or []:
         if cell.get("cell_type") != "code" or SETUP_TAG in cell.get("metadata", {}).get("tags", []):
             continue
         source = cell.get("source", "")
-        if any(marker in source for marker in _OTTER_CELL_MARKERS):
-            continue
+        if not any(marker in source for marker in _OTTER_CELL_MARKERS):
+            yield cell
+
+
+def _first_line(cell) -> str:
+    return next((line.strip() for line in cell.get("source", "").splitlines() if line.strip()), "(empty cell)")[:70]
+
+
+def cell_errors(executed) -> list[str]:
+    """One line per student cell of the executed notebook that ended in an error or left processes running."""
+    lines = []
+    for cell in _student_cells(executed):
         for output in cell.get("outputs", []):
             if output.get("output_type") == "error":
-                first = next((line.strip() for line in source.splitlines() if line.strip()), "(empty cell)")
                 evalue = " ".join(str(output.get("evalue", "")).split())
-                lines.append(f"the cell starting `{first[:70]}` raised {output.get('ename')}: {evalue[:300]}")
+                lines.append(f"the cell starting `{_first_line(cell)}` raised {output.get('ename')}: {evalue[:300]}")
+            elif output.get("output_type") == "stream":
+                for line in str(output.get("text", "")).splitlines():
+                    if line.startswith(LEFTOVER_MARKER):
+                        lines.append(f"the cell starting `{_first_line(cell)}`: {line[len(LEFTOVER_MARKER):].strip()[:300]}")
     return lines
+
+
+def cell_counts(executed) -> dict[str, int]:
+    """How many student cells were stopped at the time limit, raised, and how many processes were killed."""
+    stopped = raised = killed = 0
+    for cell in _student_cells(executed):
+        for output in cell.get("outputs", []):
+            text = ""
+            if output.get("output_type") == "error":
+                if output.get("ename") == "GradingTimeout":
+                    stopped += 1
+                else:
+                    raised += 1
+                text = str(output.get("evalue", ""))
+            elif output.get("output_type") == "stream":
+                text = "\n".join(line for line in str(output.get("text", "")).splitlines() if line.startswith(LEFTOVER_MARKER))
+            killed += sum(int(n) for n in re.findall(r"(\d+) process(?:es)? \(", text))
+    return {"cells_stopped": stopped, "cells_raised": raised, "processes_killed": killed}
 
 
 def main() -> int:
@@ -62,8 +100,12 @@ def main() -> int:
             continue
         try:
             job = json.loads(line)
-            results = otter.run.main(job["submission"], autograder=job["autograder"], output_dir=job["output_dir"], no_logo=True)
-            answer = {"ok": True, "cell_errors": cell_errors(getattr(results, "notebook", None))}
+            output_dir = pathlib.Path(job["output_dir"])
+            output_dir.mkdir(parents=True, exist_ok=True)
+            results = otter.run.main(job["submission"], autograder=job["autograder"], output_dir=str(output_dir), no_logo=True)
+            executed = getattr(results, "notebook", None)
+            report = json.loads((output_dir / "results.json").read_text(encoding="utf-8"))
+            answer = {"ok": True, "results": report, "cell_errors": cell_errors(executed), **cell_counts(executed)}
         except BaseException as err:  # noqa: BLE001 -- a submission must never end the worker
             message = " ".join(str(err).split()) or type(err).__name__
             answer = {"ok": False, "error": f"{type(err).__name__}: {message[:500]}"}
