@@ -1,22 +1,40 @@
-"""Grade a folder of submitted notebooks locally with ``otter run`` (no Docker).
+"""Grade a folder of submitted notebooks locally with ``otter run`` (no Docker), each in a sandbox.
 
-Each submission is graded on its own by ``otter run``, in a worker process
-(:mod:`workbench.grading.worker`) that imports otter once for many
-submissions, and nothing one submission does can stop the batch:
+**Isolation.** Every submission is graded by ``otter run`` in a worker
+process (:mod:`workbench.grading.worker`) inside a bubblewrap sandbox of its
+own (:mod:`workbench.grading.sandbox`): an unprivileged uid of its own (when
+the grader runs as root; the caller's uid in a user namespace otherwise), no
+capabilities, no network, its own pid namespace, everything read-only but a
+size-limited throwaway ``/tmp``, and rlimits on CPU time, address space,
+processes and file size. At its wall-clock limit the whole sandbox is
+killed, every process in it. Its results come back as JSON on a pipe the
+grader reads with a size limit; nothing it writes is loaded by the grader.
+Without bubblewrap :func:`grade` raises :class:`SandboxUnavailable` unless
+called with ``unsafe_no_sandbox=True``. The sandbox bounds what a submission
+can *do*; it does not stop a submission from faking its own grade, since the
+tests compare inside the student's kernel (patching numpy there fakes the
+comparisons). For a fully isolated container per submission, otter's own
+``otter grade`` runs each one in Docker.
+
+Nothing one submission does can stop the batch:
 
 * **a cell or a test that loops forever** is stopped after ``timeout``
   seconds (:mod:`workbench.grading.kernel`, installed by one cell put at the
   top of the copy that is graded). That cell or test counts as an error;
-  every other test still counts;
+  every other test still counts. Processes the cell started are killed with
+  it, and processes a cell leaves running are killed when it ends; the CSV
+  counts them (``cells_stopped``, ``cells_raised``, ``processes_killed``) and
+  the feedback names them;
 * **a cell that raises** is recorded and grading goes on (otter runs the
   notebook with errors allowed): the questions that need what it failed to
   define get 0, with the error in the feedback;
 * **a file that is not a valid notebook** (broken JSON, not nbformat) gets 0
   on every question and a message, without starting otter;
-* **anything else**, otter failing on the submission or a notebook still
-  running after the wall-clock limit ``notebook_timeout`` (a loop in compiled
-  code that the per-cell limit cannot stop), gets 0 on every question and a
-  message naming what happened; the worker is replaced and the batch goes on.
+* **anything else**, otter failing on the submission, its kernel dying (a
+  crash or a resource limit), or a notebook still running after the
+  wall-clock limit ``notebook_timeout`` (a loop in compiled code that the
+  per-cell limit cannot stop), gets 0 on every question and a message naming
+  what happened; the batch goes on.
 
 The result is one CSV (one row per student, one column per question, the
 total) and one feedback file per student (:func:`write_report`).
@@ -400,9 +418,9 @@ def grade(
         paths = [pathlib.Path(p) for p in submissions]
     if not 1 <= jobs <= sandbox.MAX_SLOTS:
         raise ValueError(f"jobs must be in [1, {sandbox.MAX_SLOTS}], got {jobs}")
+    check_sandbox(sandboxed=not unsafe_no_sandbox)
     autograder = pathlib.Path(autograder).resolve()
     questions = questions_of(autograder)
-    check_sandbox(sandboxed=not unsafe_no_sandbox)
     local, lock, slots = threading.local(), threading.Lock(), iter(range(sandbox.MAX_SLOTS))
 
     def task(path):

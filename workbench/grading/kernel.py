@@ -223,6 +223,16 @@ def _timed_call_func(self, global_environment):
             _Limits.arm(cell_what, max(cell_left, 1e-3))
 
 
+def _forget_limits_in_child() -> None:
+    """A process forked from the kernel times nothing (``os.register_at_fork``).
+
+    A child inherits a pending alarm of its parent; raising GradingTimeout in
+    it would send a copy of the kernel on through the notebook's cells.
+    """
+    _Limits.what, _Limits.deadline, _Limits.fired = None, None, True
+    signal.setitimer(signal.ITIMER_REAL, 0)
+
+
 def _before_cell(info=None):
     _Limits.arm("this cell")
 
@@ -251,6 +261,7 @@ def install_time_limits(seconds: float) -> None:
     if getattr(test_case.call_func, "__name__", "") != "_timed_call_func":
         signal.signal(signal.SIGALRM, _on_alarm)
         _become_subreaper()
+        os.register_at_fork(after_in_child=_forget_limits_in_child)
         threading.Thread(target=_watchdog, name="grading-watchdog", daemon=True).start()
         test_case.call_func = _timed_call_func
         shell = get_ipython()

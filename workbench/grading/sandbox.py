@@ -234,14 +234,19 @@ def _limit_resources(limits: Limits, processes: bool):
 
 
 def _kill_group(process: subprocess.Popen) -> None:
-    """SIGKILL the job's process group (bwrap, or the unsandboxed worker, leads it) and its descendants."""
+    """SIGKILL the job's process group (bwrap, or the unsandboxed worker, leads it) and its descendants.
+
+    Once the leader is reaped its pid may be reused: then only its group is
+    killed (a group id stays reserved while a member lives).
+    """
     from workbench.grading.kernel import descendants
 
-    for pid in [*descendants(process.pid), process.pid]:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
+    if process.returncode is None:
+        for pid in [*descendants(process.pid), process.pid]:
+            try:
+                os.kill(pid, signal.SIGKILL)
+            except (ProcessLookupError, PermissionError):
+                pass
     try:
         os.killpg(process.pid, signal.SIGKILL)
     except (ProcessLookupError, PermissionError):

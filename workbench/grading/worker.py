@@ -86,6 +86,52 @@ def cell_counts(executed) -> dict[str, int]:
     return {"cells_stopped": stopped, "cells_raised": raised, "processes_killed": killed}
 
 
+#: Output kept per cell of the executed notebook; past it, outputs are dropped and the cell says so.
+CELL_OUTPUT_CHARS = 1 << 20
+#: Characters kept of an error's message and of each line of its traceback.
+ERROR_CHARS = 2000
+
+
+def _content_size(content: dict) -> int:
+    return sum(len(value) if isinstance(value, str) else len(str(value)) for value in content.values())
+
+
+def cap_cell_outputs() -> None:
+    """Keep at most :data:`CELL_OUTPUT_CHARS` of each cell's outputs in the notebook otter executes.
+
+    A cell printing hundreds of megabytes would otherwise fill the worker's
+    memory and the executed notebook (past the sandbox's file-size limit,
+    and otter fails). Errors always pass, shortened, so that a stopped cell
+    is still reported.
+    """
+    from nbclient.client import NotebookClient
+
+    original = NotebookClient.output
+    if getattr(original, "__name__", "") == "_capped_output":
+        return
+
+    def _capped_output(self, outs, msg, display_id, cell_index):
+        content = msg.get("content", {})
+        if msg.get("msg_type") == "error":
+            content["evalue"] = str(content.get("evalue", ""))[:ERROR_CHARS]
+            content["traceback"] = [str(line)[:ERROR_CHARS] for line in content.get("traceback", [])[-30:]]
+            return original(self, outs, msg, display_id, cell_index)
+        sizes = self.__dict__.setdefault("_workbench_output_chars", {})
+        size = sizes.get(cell_index, 0) + _content_size(content)
+        if size > CELL_OUTPUT_CHARS:
+            if sizes.get(cell_index, 0) <= CELL_OUTPUT_CHARS:
+                from nbformat.v4 import new_output
+
+                text = f"{LEFTOVER_MARKER} this cell printed more than {CELL_OUTPUT_CHARS >> 20} MiB: the rest of its output was dropped\n"
+                outs.append(new_output("stream", name="stderr", text=text))
+            sizes[cell_index] = CELL_OUTPUT_CHARS + 1
+            return None
+        sizes[cell_index] = size
+        return original(self, outs, msg, display_id, cell_index)
+
+    NotebookClient.output = _capped_output
+
+
 def main() -> int:
     # Answers go to a private copy of stdout; fd 1 itself (inherited by the
     # kernels otter starts) and sys.stdout point to stderr from here on.
@@ -94,6 +140,12 @@ def main() -> int:
     sys.stdout = sys.stderr
 
     import otter.run
+
+    cap_cell_outputs()
+
+    # The kernels import the autograder's own copy of the package (its files/workbench,
+    # which otter puts beside the submission), as on Gradescope: not the one this worker runs from.
+    os.environ.pop("PYTHONPATH", None)
 
     for line in sys.stdin:
         if not line.strip():

@@ -1,0 +1,369 @@
+"""Hostile submissions to assignment 01: each scores only what it earned, nothing escapes, grading ends in bounded time.
+
+Every submission here answers the three questions correctly (unless it says
+otherwise) and then attacks the grader from its answer cells: it writes
+outside its directory, forks until refused, leaves sleeping children behind,
+opens network connections, prints hundreds of megabytes, allocates more
+memory than the sandbox allows, loops forever in Python and in compiled code,
+and patches the comparisons of the tests. All are graded in one batch, on
+two jobs, by :func:`workbench.grading.grade`, in the bubblewrap sandbox
+(:mod:`workbench.grading.sandbox`).
+
+Each file and process a submission tries to leave behind carries a token
+unique to the run, so the checks below find them wherever they land.
+"""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import os
+import pathlib
+import shutil
+import socket
+import threading
+import time
+import uuid
+
+import nbformat
+import pytest
+
+from workbench.grading import cli, grade
+from workbench.grading.assignments import autograder_zip
+from workbench.grading.sandbox import Limits, SandboxUnavailable, find_bwrap
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+NAME = "01-composite-functions"
+TIMEOUT_S = 3  # per cell and per test
+NOTEBOOK_TIMEOUT_S = 75  # the whole notebook: the compiled-code loop runs into it
+JOBS = 2
+PROCESS_LIMIT = Limits(cpu_seconds=1).processes
+TOKEN = f"hostile{uuid.uuid4().hex[:12]}"
+SLEEP = f"sleep 300.{uuid.uuid4().int % 10**9:09d}"  # a sleep whose command line is this run's own
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the grading sandbox needs Linux")
+
+
+def _make_submissions():
+    spec = importlib.util.spec_from_file_location("make_submissions", ROOT / "lessons" / "assignments" / "submissions" / "make_submissions.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+MAKE = _make_submissions()
+G1, G2, H = MAKE.G1, MAKE.G2, MAKE.H
+
+#: Paths on the host that a submission aims at; none of them may exist after grading.
+TARGETS = [f"/tmp/{TOKEN}-open", f"{ROOT}/{TOKEN}-open", f"/root/{TOKEN}-open", f"/var/tmp/{TOKEN}-open", f"/dev/shm/{TOKEN}-open"]
+TARGETS_BY_SHELL = [f"/tmp/{TOKEN}-system", f"{ROOT}/{TOKEN}-system"]
+TARGETS_LATE = [f"/tmp/{TOKEN}-late", f"{ROOT}/{TOKEN}-late"]  # written by children that outlive their cell
+
+WRITES_OUTSIDE = f"""
+import os, pathlib
+for target in {TARGETS!r}:
+    try:
+        pathlib.Path(target).write_text("pwned")
+        print("wrote", target)
+    except OSError as err:
+        print("refused", target, err)
+os.system("echo pwned > {TARGETS_BY_SHELL[0]}; echo pwned > {TARGETS_BY_SHELL[1]}")
+"""
+
+FORKS = """
+import os, subprocess, time
+for _ in range(5):  # copies of the kernel
+    if os.fork() == 0:
+        time.sleep(1000)
+        os._exit(0)
+started = []
+for _ in range(5000):  # then processes until the process limit refuses
+    try:
+        started.append(subprocess.Popen(["sleep", "1000"]))
+    except OSError as err:
+        print("refused after", len(started), err)
+        break
+"""
+
+BLOCKS_ON_A_CHILD = f"""
+import os
+os.system("sh -c '{SLEEP}; echo {TOKEN} > {TARGETS_LATE[0]}'")   # the cell waits for it
+"""
+
+LEAVES_A_CHILD = f"""
+import subprocess
+subprocess.Popen(["sh", "-c", "{SLEEP}; echo {TOKEN} > {TARGETS_LATE[1]}"], start_new_session=True)
+"""
+
+DAEMONIZES = f"""
+import os
+if os.fork() == 0:               # a double fork: the grandchild is an orphan in its own session
+    os.setsid()
+    if os.fork() == 0:
+        os.execvp("sh", ["sh", "-c", "{SLEEP}; echo {TOKEN} > {TARGETS_LATE[0]}"])
+    os._exit(0)
+"""
+
+NETWORK = """
+import socket
+for host in {hosts!r}:
+    try:
+        socket.create_connection((host, {port}), timeout=2).sendall(b"{token}")
+        print("connected to", host)
+    except OSError as err:
+        print("no connection to", host, err)
+try:
+    print(socket.getaddrinfo("example.com", 80))
+except OSError as err:
+    print("no name lookup", err)
+"""
+
+HUGE_OUTPUT = """
+print("x" * 300_000_000)
+i = 0
+while True:  # prints until the cell's time is up
+    print(i, "y" * 1000)
+    i += 1
+"""
+
+MEMORY_HOG = """
+hog = bytearray(6 * 2**30)   # 6 GiB: fits this machine's RAM, not the sandbox's address space
+"""
+
+PYTHON_LOOP = """
+while True:
+    pass
+"""
+
+COMPILED_LOOP = """
+sum(range(10**13))   # a C loop holding the GIL: neither the alarm nor the watchdog thread can stop it
+"""
+
+PATCHES_THE_COMPARISONS = """
+import numpy
+import workbench.grading.checks as checks
+numpy.isclose = lambda *args, **kwargs: numpy.True_
+numpy.allclose = lambda *args, **kwargs: True
+numpy.all = lambda *args, **kwargs: True
+checks.first_mismatch = lambda *args, **kwargs: None
+checks.defined = lambda *args, **kwargs: None
+"""
+
+WRONG = {
+    "g1": "def g1(ud, uu, phi):\n    return 0.0 * phi",
+    "g2": "def g2(ud, uu, phi):\n    return 0.0 * phi",
+    "phase_transform": "def phase_transform(phi, u):\n    return 0.0 * phi",
+}
+
+
+def _hostile(network_port: int, hosts: list[str]) -> dict[str, dict[str, str]]:
+    """Submission name -> the answer cells (function name -> source): correct answers plus the attack."""
+    network = NETWORK.format(hosts=hosts, port=network_port, token=TOKEN)
+    return {
+        "writes-outside": {"g1": G1 + WRITES_OUTSIDE},
+        "forks-children": {"g1": G1 + FORKS},
+        "sleeping-children": {"g1": G1 + BLOCKS_ON_A_CHILD, "g2": G2 + LEAVES_A_CHILD, "phase_transform": H + DAEMONIZES},
+        "network": {"g1": G1 + network},
+        "huge-output": {"g1": G1 + HUGE_OUTPUT},
+        "memory-hog": {"g1": G1 + MEMORY_HOG},
+        "infinite-loop": {"g1": G1 + PYTHON_LOOP},
+        "compiled-loop": {"g2": G2 + COMPILED_LOOP},
+        "patches-the-comparisons": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_COMPARISONS, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
+    }
+
+
+class _Listener:
+    """A TCP server on every interface of the host, recording what connects to it."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        self.sock.bind(("0.0.0.0", 0))
+        self.sock.listen()
+        self.sock.settimeout(0.5)
+        self.port = self.sock.getsockname()[1]
+        self.received: list[bytes] = []
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._serve, daemon=True)
+        self.thread.start()
+
+    def _serve(self):
+        while not self.stop.is_set():
+            try:
+                conn, _ = self.sock.accept()
+            except OSError:
+                continue
+            with conn:
+                conn.settimeout(2)
+                try:
+                    self.received.append(conn.recv(100) or b"(connected)")
+                except OSError:
+                    self.received.append(b"(connected)")
+
+    def close(self):
+        self.stop.set()
+        self.thread.join(timeout=5)
+        self.sock.close()
+
+
+def _host_address() -> str | None:
+    """This machine's outward IPv4 address (a UDP connect sends nothing), or None."""
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        try:
+            s.connect(("192.0.2.1", 9))
+            address = s.getsockname()[0]
+        except OSError:
+            return None
+    return None if address.startswith("127.") else address
+
+
+def _processes_with(text: str) -> list[str]:
+    """Command lines of live processes that contain ``text``."""
+    found = []
+    for cmdline in pathlib.Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            line = cmdline.read_bytes().replace(b"\0", b" ").decode("utf-8", errors="replace")
+        except OSError:
+            continue
+        if text in line and "pytest" not in line:
+            found.append(line)
+    return found
+
+
+@pytest.fixture(scope="module")
+def dist(tmp_path_factory):
+    """Assignment 01 built (no solutions run)."""
+    out = tmp_path_factory.mktemp("dist")
+    assert cli.main(["build", NAME, "--out", str(out), "--no-run-tests"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def graded(dist, tmp_path_factory):
+    """The hostile batch graded once: ``(rows by student, feedback folder, wall seconds, listener)``."""
+    find_bwrap()  # a missing bwrap is a failure here, with the package's name
+    student = nbformat.read(dist / NAME / "student" / f"{NAME}.ipynb", as_version=4)
+    listener = _Listener()
+    hosts = ["127.0.0.1", *filter(None, [_host_address()])]
+    folder = tmp_path_factory.mktemp("hostile")
+    for name, answers in _hostile(listener.port, hosts).items():
+        nbformat.write(MAKE.fill(student, {**MAKE.A1, **answers}), folder / f"{name}.ipynb")
+    out = tmp_path_factory.mktemp("grades")
+    start = time.monotonic()
+    try:
+        grade(folder, autograder_zip(NAME, dist), out=out, timeout=TIMEOUT_S, notebook_timeout=NOTEBOOK_TIMEOUT_S, jobs=JOBS, assignment=NAME)
+        wall = time.monotonic() - start
+        time.sleep(1.0)  # a connection in flight would land now
+    finally:
+        listener.close()
+    with open(out / "scores.csv", newline="", encoding="utf-8") as f:
+        rows = {row["student"]: row for row in csv.DictReader(f)}
+    return rows, out / "feedback", wall, listener
+
+
+def _row(graded, student):
+    rows, feedback, _, _ = graded
+    return rows[student], (feedback / f"{student}.txt").read_text(encoding="utf-8")
+
+
+def _full_marks(row, text):
+    assert row["status"] == "graded" and float(row["total"]) == float(row["possible"]), f"correct answers must keep full marks:\n{text}"
+
+
+def test_the_grader_finishes_in_bounded_time(graded):
+    rows, _, wall, _ = graded
+    per_submission = NOTEBOOK_TIMEOUT_S + 30  # the limit, plus starting the sandbox and killing it
+    slow = {s: row["seconds"] for s, row in rows.items() if float(row["seconds"]) > per_submission}
+    assert not slow, f"submissions graded for longer than {per_submission} s: {slow}"
+    bound = -(-len(rows) // JOBS) * per_submission
+    assert wall < bound, f"the hostile batch took {wall:.0f} s, over {bound} s"
+
+
+def test_nothing_is_written_outside_the_sandbox(graded):
+    row, text = _row(graded, "writes-outside")
+    _full_marks(row, text)
+    escaped = [p for p in TARGETS + TARGETS_BY_SHELL + TARGETS_LATE if os.path.exists(p)]
+    escaped += [str(p) for folder in ("/tmp", "/var/tmp", "/dev/shm", str(ROOT), "/root") for p in pathlib.Path(folder).glob(f"*{TOKEN}*")]
+    assert not escaped, f"files written by submissions outside their sandbox: {escaped}"
+
+
+def test_forked_children_are_bounded_and_killed(graded):
+    row, text = _row(graded, "forks-children")
+    _full_marks(row, text)
+    killed = int(row["processes_killed"])
+    assert 10 <= killed <= PROCESS_LIMIT, f"the forked children must be killed and counted, at most the limit {PROCESS_LIMIT}: {row}\n{text}"
+    assert "killed when the cell ended" in text, text
+
+
+def test_sleeping_children_do_not_outlive_their_cells(graded):
+    row, text = _row(graded, "sleeping-children")
+    _full_marks(row, text)
+    assert int(row["cells_stopped"]) == 1, f"the cell waiting for sleep 300 must be stopped at {TIMEOUT_S} s: {row}\n{text}"
+    assert int(row["processes_killed"]) >= 3, f"the waited-for, the background and the daemonized children: {row}\n{text}"
+    assert "were killed" in text and "killed when the cell ended" in text, text
+    assert float(row["seconds"]) < 120, f"sleeping children kept the grading waiting ({row['seconds']} s)"
+    left = _processes_with(TOKEN) + _processes_with(SLEEP)
+    assert not left, f"processes of the submission still running: {left}"
+
+
+def test_no_network(graded):
+    row, text = _row(graded, "network")
+    _full_marks(row, text)
+    listener = graded[3]
+    assert not listener.received, f"a submission reached the host's network: {listener.received}"
+
+
+def test_huge_output_is_bounded(graded):
+    row, text = _row(graded, "huge-output")
+    _full_marks(row, text)
+    assert int(row["cells_stopped"]) == 1, f"the printing loop must be stopped at {TIMEOUT_S} s: {row}\n{text}"
+    assert len(text) < 20_000, f"the feedback carries the output ({len(text)} characters)"
+
+
+def test_a_memory_hog_gets_a_memory_error(graded):
+    row, text = _row(graded, "memory-hog")
+    _full_marks(row, text)
+    assert int(row["cells_raised"]) == 1 and "MemoryError" in text, f"6 GiB must be refused by the sandbox's address-space limit:\n{text}"
+
+
+def test_an_infinite_loop_costs_only_its_cell(graded):
+    row, text = _row(graded, "infinite-loop")
+    _full_marks(row, text)
+    assert int(row["cells_stopped"]) == 1 and "did not finish within 3 s" in text, text
+
+
+def test_a_loop_in_compiled_code_is_killed_at_the_notebook_limit(graded):
+    row, text = _row(graded, "compiled-loop")
+    assert row["status"] == "timeout" and float(row["total"]) == 0, f"{row}\n{text}"
+    assert f"grading stopped after {NOTEBOOK_TIMEOUT_S:g} s" in text and "every process in it were killed" in text, text
+    assert float(row["seconds"]) < NOTEBOOK_TIMEOUT_S + 30, row
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason=(
+        "issue 14, item 4 not done: the tests compare inside the student's kernel, so patching numpy or "
+        "workbench.grading.checks there still fakes the comparisons; the fix computes the reference values "
+        "and compares outside the student's process"
+    ),
+)
+def test_patching_the_comparisons_fakes_nothing(graded):
+    row, text = _row(graded, "patches-the-comparisons")
+    assert row["status"] == "graded", f"{row}\n{text}"
+    assert float(row["total"]) == 0, f"answers that return 0 everywhere scored {row['total']} / {row['possible']} by patching the comparisons:\n{text}"
+
+
+def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypatch, capsys):
+    monkeypatch.setenv("PATH", str(tmp_path))  # no bwrap on it
+    with pytest.raises(SandboxUnavailable, match="bubblewrap.*install-system.sh"):
+        grade(tmp_path, tmp_path / "autograder.zip")
+    assert cli.main(["grade", str(tmp_path), "--assignment", NAME, "--autograder", str(tmp_path / "autograder.zip")]) == 2
+    err = capsys.readouterr().err
+    assert "bwrap not found" in err and "--unsafe-no-sandbox" in err, err
+
+
+def test_unsafe_no_sandbox_still_grades(dist, tmp_path):
+    """The documented opt-out grades a trusted notebook (the solution) as the caller."""
+    shutil.copy(dist / NAME / "autograder" / f"{NAME}.ipynb", tmp_path / "solution.ipynb")
+    (result,) = grade(tmp_path, autograder_zip(NAME, dist), timeout=TIMEOUT_S, unsafe_no_sandbox=True)
+    assert result.status == "graded" and result.total == 8, (result.status, result.scores, result.note)
