@@ -78,6 +78,7 @@ def _build(args) -> int:
 
 
 def _grade(args) -> int:
+    grade_module.check_sandbox(sandboxed=not args.unsafe_no_sandbox)  # before anything: a missing bwrap says so first
     autograder = pathlib.Path(args.autograder) if args.autograder else build_module.autograder_zip(args.assignment, pathlib.Path(args.build))
     out = pathlib.Path(args.out or f"dist/grades/{args.assignment}")
     questions = grade_module.questions_of(autograder)

@@ -85,31 +85,52 @@ def _command_line(pid: int) -> str:
         raw = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
         return "?"
-    return " ".join(raw.decode("utf-8", errors="replace").split("\0")).strip()[:60] or "?"
+    argv = raw.decode("utf-8", errors="replace").split("\0")
+    return " ".join(" ".join([argv[0].rsplit("/", 1)[-1], *argv[1:]]).split())[:60] or "?"
 
 
-def kill_descendants() -> list[str]:
+#: Held while killing: the alarm's handler (main thread) waits for the watchdog's kill to be counted.
+_KILLING = threading.RLock()
+
+
+def kill_descendants(into: list[str] | None = None) -> list[str]:
     """SIGKILL every process this one started (and their children); their command lines.
 
-    Reaps what it killed (this process is their subreaper), so that a
-    ``wait`` in the notebook returns instead of blocking.
+    Rounds until none is left: a child forked between the listing and the
+    kill is reparented to this process (its subreaper) and found in the next
+    round. Reaps what it killed, so that a ``wait`` in the notebook returns
+    instead of blocking. The names are also appended to ``into``, under a
+    lock, so that the watchdog thread's kills are counted by the time the
+    alarm's handler reports them.
     """
-    pids = descendants(os.getpid())
-    names = [_command_line(pid) for pid in pids]
-    for pid in pids:
-        try:
-            os.kill(pid, signal.SIGKILL)
-        except (ProcessLookupError, PermissionError):
-            pass
-    deadline = time.monotonic() + 2.0
-    while pids and time.monotonic() < deadline:
+    killed = []
+    with _KILLING:
+        for _ in range(50):
+            pids = descendants(os.getpid())
+            if not pids:
+                break
+            names = [_command_line(pid) for pid in pids]
+            for pid in pids:
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except (ProcessLookupError, PermissionError):
+                    pass
+            killed += names
+            _reap(time.monotonic() + 2.0)
+        if into is not None:
+            into += killed
+    return killed
+
+
+def _reap(deadline: float) -> None:
+    """Wait for this process's children until none is left (or ``deadline``)."""
+    while time.monotonic() < deadline:
         try:
             reaped, _ = os.waitpid(-1, os.WNOHANG)
         except ChildProcessError:
-            break
+            return
         if reaped == 0:
             time.sleep(0.01)
-    return names
 
 
 def _become_subreaper() -> None:
@@ -178,8 +199,8 @@ def _watchdog() -> None:
             if left > 0:
                 _Limits.wake.wait(left)
                 continue
-            _Limits.killed += kill_descendants()
             _Limits.deadline = None  # once per arming: the alarm's handler does the rest
+            kill_descendants(into=_Limits.killed)
 
 
 def _on_alarm(signum, frame):
@@ -191,7 +212,8 @@ def _on_alarm(signum, frame):
         # still reporting the first GradingTimeout. Let it finish.
         return
     _Limits.fired = True
-    killed = _Limits.killed + kill_descendants()
+    kill_descendants(into=_Limits.killed)
+    killed = list(_Limits.killed)
     if killed:
         raise GradingTimeout(
             f"{what} did not finish within {_Limits.seconds:g} s and was stopped; "
@@ -229,7 +251,9 @@ def _forget_limits_in_child() -> None:
     A child inherits a pending alarm of its parent; raising GradingTimeout in
     it would send a copy of the kernel on through the notebook's cells.
     """
+    global _KILLING
     _Limits.what, _Limits.deadline, _Limits.fired = None, None, True
+    _Limits.wake, _KILLING = threading.Condition(), threading.RLock()  # a thread may have held them at the fork
     signal.setitimer(signal.ITIMER_REAL, 0)
 
 
