@@ -174,6 +174,26 @@ def test_evaluate_traces_when_any_one_input_is_symbolic(model, symbolic):
     assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
 
 
+@pytest.mark.parametrize("kind", [ca.SX, ca.MX])
+def test_wrenches_take_casadi_rows_as_well_as_columns(model, kind):
+    """CasADi vectors given as rows (1, n): the traced wrenches are the numpy path's, for SX and MX alike."""
+    args = _state_args(model, seed=8)
+    f_np, rate_np = model.wrenches(**args)
+    names = ("q", "v", "feather_state", "wind_w")
+    rows = {name: kind.sym(name, 1, numpy.size(args[name])) for name in names}
+    f_sym, rate_sym = model.wrenches(**dict(args, **rows))
+    assert isinstance(f_sym, kind) and isinstance(rate_sym, kind), (type(f_sym), type(rate_sym))
+    assert rate_sym.shape == (model.n_states, 1)
+    traced = ca.Function("wrenches_of_rows", [rows[n] for n in names], [f_sym, rate_sym])
+    f_ca, rate_ca = traced(*(numpy.reshape(args[n], (1, -1)) for n in names))
+    scale_f, scale_r = max(1.0, numpy.abs(f_np).max()), max(1.0, numpy.abs(rate_np).max())
+    assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
+    assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
+    # a matrix of the right number of entries is not a vector
+    with pytest.raises(ParameterError, match=r"^q\.shape = "):
+        model.wrenches(**dict(args, q=kind.sym("q", 3, 7)))
+
+
 def test_numpy_columns_are_read_as_flat_vectors(model):
     """Every numpy entry point flattens its vectors: (n, 1) columns give what (n,) vectors give."""
     args = _state_args(model, seed=6)
@@ -357,6 +377,31 @@ def test_primaries_are_rooted_along_the_hand_from_the_wrist(model):
     for side, sign in (("left", 1.0), ("right", -1.0)):
         g = next(g for g in model.groups if g.name == f"primaries_{side}")
         numpy.testing.assert_allclose(g.roots, numpy.c_[numpy.zeros(n), sign * fractions * model.bird.skeleton.hand.length, numpy.zeros(n)], rtol=1e-12, atol=1e-15)
+
+
+def test_rectrices_are_rooted_evenly_across_the_tail_base_of_the_files_half_width(model):
+    """``root_halfwidth_m`` is half the width of the tail's base: the 2n roots of the tail sit at the centres of 2n
+    equal strips across it, so rectrix k of a half (0 = central) is at h (k + 1/2) / n and the outermost half a
+    strip inside the edge, h (n - 1/2) / n."""
+    h = model.bird.feathers.rectrices.root_halfwidth
+    n = len(model.bird.feathers.rectrices.lengths)
+    # the bird files' h and the left roots in mm, by hand
+    h_file, roots_mm = {
+        "eagle": (0.03, [2.5, 7.5, 12.5, 17.5, 22.5, 27.5]),
+        "raven": (0.015, [1.25, 3.75, 6.25, 8.75, 11.25, 13.75]),
+        "sparrow": (0.006, [0.5, 1.5, 2.5, 3.5, 4.5, 5.5]),
+    }[model.bird.name]
+    assert h == h_file and n == len(roots_mm)
+    numpy.testing.assert_allclose(1e3 * h * (numpy.arange(n) + 0.5) / n, roots_mm, rtol=1e-12)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        g = next(g for g in model.groups if g.name == f"rectrices_{side}")
+        want = numpy.c_[numpy.zeros(n), sign * h * (numpy.arange(n) + 0.5) / n, numpy.zeros(n)]
+        numpy.testing.assert_allclose(g.roots, want, rtol=1e-12, atol=1e-15)
+        assert abs(g.roots[-1, 1]) == pytest.approx(h - h / (2 * n), rel=1e-12)
+    # evenly spaced across the midline too: the central pair is one strip apart
+    left, right = (next(g for g in model.groups if g.name == f"rectrices_{s}").roots[:, 1] for s in ("left", "right"))
+    across = numpy.r_[right[::-1], left]
+    numpy.testing.assert_allclose(numpy.diff(across), h / n, rtol=1e-12)
 
 
 def test_the_outermost_rectrix_fans_to_the_tail_spread_and_the_rest_evenly(model):

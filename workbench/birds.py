@@ -399,8 +399,11 @@ class FeatherRowParams:
         the wrist for the primaries (beyond 1: on the digits), of the ulna
         (forearm_1 + forearm_2) from the elbow for the secondaries.
     root_halfwidth : float or None
-        Rectrices: lateral distance of the outermost rectrix's root from the
-        tail's centre line, m.
+        Rectrices: half the width of the tail's base, m. The ``count`` roots
+        sit evenly across it, at the centres of ``count`` equal strips:
+        rectrix ``k`` of a half (0 = central) at ``root_halfwidth (k + 1/2) / n``
+        from the centre line (``n = count // 2``), the outermost half a strip
+        inside the edge.
     fan_folded, fan_spread : (first, last) or None
         Fan angle of the first and last feathers (the rest interpolated
         linearly) in the wing plane, measured from the link's growth direction

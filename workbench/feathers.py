@@ -17,7 +17,10 @@ The model
   link, so they twist with it (roots at negative ``y`` of that frame lie on
   ``forearm_1``'s bone, which the twist axis continues). The rectrices are
   rooted across the end of ``tail_1`` and carried by ``tail_2``; the tail is
-  two mirror-image halves.
+  two mirror-image halves. Their roots sit evenly across the tail's base
+  (``2 root_halfwidth`` wide), at the centres of equal strips: rectrix ``k``
+  of a half (0 = central) at ``root_halfwidth (k + 1/2) / n`` from the
+  centre line, ``n`` rectrices a half.
 * **Attachment** (§4: 2-DOF joints driven kinematically by the wing's
   joints). Each feather's shaft lies in its link's x-y plane at the **fan
   angle** ``φ`` from the growth direction (-x) toward the bone (+y outward):
@@ -674,8 +677,8 @@ class FeatherModel:
         tree = self.skeleton.tree
         if sym:
             to_col = lambda a: a if np.is_casadi(a) else _ca.DM(_numpy.asarray(a, dtype=float).reshape(-1, 1))  # noqa: E731
+            # a CasADi row is passed on as it is: a Function call reads a (1, n) vector as its (n, 1) input
             q, v, x, wind, s = (to_col(a) for a in (q, v, feather_state, wind_w, tail_spread))
-            q, v, x, wind = (a if a.shape[1] == 1 else a.T for a in (q, v, x, wind))
             if s.numel() != 1:
                 raise ParameterError("tail_spread", s.shape, "a scalar")
             args = (q, v, s, x, wind)
@@ -686,8 +689,8 @@ class FeatherModel:
             wind = _numpy.asarray(wind_w, dtype=float).reshape(-1)
         for name, a, n in (("q", q, tree.nq), ("v", v, tree.nv), ("feather_state", x, self.n_states), ("wind_w", wind, 3)):
             size = a.numel() if sym else a.size
-            if size != n:
-                raise ParameterError(f"{name}.shape", a.shape, f"{n} entries")
+            if size != n or (sym and not a.is_vector()):
+                raise ParameterError(f"{name}.shape", a.shape, f"a vector of {n} entries")
         if sym:
             fext, rates = self.casadi_function()(*args)[:2]
             return fext, rates
