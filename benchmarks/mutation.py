@@ -234,8 +234,9 @@ def verify(module: str, keys: list[str], workdir: Path, pytest_args: list[str]) 
     """Apply each mutant by hand to a copy of the package and run the given tests on it: they must fail.
 
     The copy takes the module's source from its last mutmut run and the tests
-    (and everything else) from this checkout. Returns the number of mutants the
-    tests did NOT kill.
+    (and everything else) from this checkout. The tests are first run on that
+    source unmutated, which must pass (else no mutant is judged). Returns the
+    number of mutants the tests did NOT kill.
     """
     copy = workdir / f"verify-{module}"
     if copy.exists():
@@ -249,12 +250,24 @@ def verify(module: str, keys: list[str], workdir: Path, pytest_args: list[str]) 
     original = (workdir / module / "workbench" / f"{module}.py").read_text()
     env = dict(os.environ, PYTHONPATH=str(copy), WORKBENCH_CACHE=str(copy / "compiled-cache"))
     env.setdefault("OMP_NUM_THREADS", "1")
+
+    def run_tests():
+        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *pytest_args],
+                              cwd=copy, env=env, capture_output=True, text=True, check=False)
+        return proc, (proc.stdout.strip().splitlines() or [""])[-1]
+
+    # A failing test on the unmutated source would "kill" every mutant: the run's source must pass first
+    # (it differs from this checkout's if the module changed since the run).
+    target.write_text(original)
+    proc, last = run_tests()
+    if proc.returncode != 0:
+        print(f"the tests fail on {module}.py as the run left it, unmutated ({last}): no verdicts", flush=True)
+        return len(keys)
+    print(f"unmutated: passes ({last})", flush=True)
     alive = 0
     for key in keys:
         target.write_text(mutated_source(module, key, workdir))
-        proc = subprocess.run([sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", *pytest_args],
-                              cwd=copy, env=env, capture_output=True, text=True, check=False)
-        last = (proc.stdout.strip().splitlines() or [""])[-1]
+        proc, last = run_tests()
         verdict = "killed" if proc.returncode == 1 else ("SURVIVED" if proc.returncode == 0 else f"error {proc.returncode}")
         alive += proc.returncode == 0
         print(f"{key}: {verdict} ({last})", flush=True)
