@@ -552,6 +552,41 @@ def test_zero_airspeed_gives_zero_wrench(model):
     assert numpy.all(numpy.isfinite(numpy.asarray(jac(x, numpy.zeros(3)))))
 
 
+def test_in_still_air_the_springs_alone_set_the_rates_and_the_stiffness(model):
+    """No airspeed, no aerodynamic torque: §4's fully damped law c θ̇ = -k0 (1 + (θ/θ_ref)²) θ with c = τ k0 gives
+    θ̇ = -(1 + (θ/θ_ref)²) θ / τ and the stiffness -dθ̇/dθ = (1 + 3 (θ/θ_ref)²) / τ, per bend state with the row's
+    bend constants and per primary twist with its twist constants (the bird file's numbers; k0 cancels)."""
+    sk = model.skeleton
+    q = _pose(model)
+    x = numpy.random.default_rng(12).normal(scale=0.3, size=model.n_states)  # up to about 3 θ_ref: the stiffening counts
+    rows = {"primary": "primaries", "secondary": "secondaries", "rectrix": "rectrices"}
+    ref, tau = numpy.empty(model.n_states), numpy.empty(model.n_states)
+    for i, name in enumerate(model.state_names):
+        rp = model.bird.feathers.row(rows[name.split("_")[0]])
+        twist = name.endswith(".twist")
+        ref[i] = rp.twist_stiffening if twist else rp.bend_stiffening
+        tau[i] = rp.twist_time_constant if twist else rp.bend_time_constant
+    r = x / ref
+    assert numpy.abs(r).max() > 2.0
+    rate_want, stiffness_want = -(1.0 + r**2) * x / tau, (1.0 + 3.0 * r**2) / tau
+    f, rate, stiffness = model.evaluate(q, numpy.zeros(sk.nv), 0.5, x, numpy.zeros(3))
+    assert numpy.all(f == 0)
+    numpy.testing.assert_allclose(rate, rate_want, rtol=1e-12)
+    numpy.testing.assert_allclose(stiffness, stiffness_want, rtol=1e-12)
+    f_ca, rate_ca, stiffness_ca = model.casadi_function()(q, numpy.zeros(sk.nv), 0.5, x, numpy.zeros(3))[:3]
+    numpy.testing.assert_allclose(numpy.asarray(rate_ca).ravel(), rate_want, rtol=1e-12)
+    numpy.testing.assert_allclose(numpy.asarray(stiffness_ca).ravel(), stiffness_want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["q", "v", "feather_state", "wind_w"])
+def test_a_wrong_size_names_the_argument(model, name):
+    args = _state_args(model, seed=3)
+    short = numpy.asarray(args[name])[:-1]
+    for bad in (short, ca.DM(short), ca.SX.sym(name, short.size)):
+        with pytest.raises(ParameterError, match=rf"^{name}\.shape = "):
+            model.wrenches(**dict(args, **{name: bad}))
+
+
 def gliding_ratios(model, alphas_deg=(-4, -2, 0, 2, 4, 6)):
     """Lift (world z force) / weight at the cruise speed, straight spread wings, feathers at equilibrium."""
     bird = model.bird
