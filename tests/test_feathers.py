@@ -17,7 +17,7 @@ import pytest
 from workbench.birds import available_birds, load_bird
 from workbench.dynamics import forward_dynamics, integrate_configuration
 from workbench.errors import ParameterError
-from workbench.feathers import build_feathers, link_velocities
+from workbench.feathers import build_feathers, link_velocities, wing_spread
 from workbench.skeleton import build_skeleton
 from workbench.wingbeat import CONTROLLED_DOFS
 
@@ -300,6 +300,74 @@ def test_link_velocities_match_finite_differences(model):
 
 
 # --- geometry -------------------------------------------------------------------------------
+
+
+def test_link_velocities_take_casadi_rows_mixed_inputs_and_numpy_columns(model):
+    """Either of q, v symbolic (the other numpy), both as CasADi rows, or numpy columns: the flat numpy twists."""
+    sk = model.skeleton
+    rng = numpy.random.default_rng(9)
+    q, v = _pose(model, seed=13), rng.normal(size=sk.nv)
+    want = link_velocities(sk.tree, q, v)
+
+    def check(got, err):
+        for i, ((u, w), (u0, w0)) in enumerate(zip(got, want)):
+            numpy.testing.assert_allclose(numpy.asarray(u).ravel(), u0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: u of body {i}")
+            numpy.testing.assert_allclose(numpy.asarray(w).ravel(), w0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: w of body {i}")
+
+    q_col, v_col, q_row, v_row = ca.SX.sym("q", sk.nq), ca.SX.sym("v", sk.nv), ca.SX.sym("q", 1, sk.nq), ca.SX.sym("v", 1, sk.nv)
+    for err, syms, vals, (qa, va) in (
+        ("q symbolic", [q_col], [q], (q_col, v)),
+        ("v symbolic", [v_col], [v], (q, v_col)),
+        ("rows", [q_row, v_row], [q[None, :], v[None, :]], (q_row, v_row)),
+    ):
+        twists = link_velocities(sk.tree, qa, va)
+        flat = [a for uw in twists for a in uw]
+        assert all(isinstance(a, (ca.SX, ca.DM)) and a.shape == (3, 1) for a in flat), err  # the trunk's: v's entries
+        values = ca.Function("twists", syms, flat)(*vals)
+        check(list(zip(values[0::2], values[1::2])), err)
+    check(link_velocities(sk.tree, q[:, None], v[:, None]), "numpy columns")
+
+
+def test_wing_spread_is_the_smoothstep_of_the_mean_relative_elbow_and_wrist_bend(model):
+    """σ = smoothstep(clip((e + w) / 2, 0, 1)), e and w the elbow and wrist bends relative to their limits,
+    smoothstep(s) = 3 s² - 2 s³: by hand at s = 0, 1/4, 1/2, 1 and beyond the limits."""
+    lim = model.bird.limits
+    (e_lo, e_hi), (w_lo, w_hi) = lim.elbow_bend, lim.wrist_bend
+    cases = [  # (elbow fraction, wrist fraction, σ)
+        (0.0, 0.0, 0.0),
+        (0.5, 0.0, 0.15625),  # s = 1/4: 3/16 - 2/64
+        (0.0, 1.0, 0.5),  # s = 1/2, the elbow and the wrist counted alike
+        (1.0, 0.0, 0.5),
+        (0.75, 0.25, 0.5),
+        (1.0, 1.0, 1.0),
+        (1.4, 1.4, 1.0),  # beyond the spread limits: clipped, still fully spread
+        (-0.4, -0.4, 0.0),
+    ]
+    for fe, fw, sigma in cases:
+        q = _pose(model, elbow=e_lo + fe * (e_hi - e_lo), wrist=w_lo + fw * (w_hi - w_lo))
+        for side in ("left", "right"):
+            assert wing_spread(q, model.skeleton, side) == pytest.approx(sigma, abs=1e-12), (fe, fw, side)
+
+
+def test_a_primarys_twist_turns_its_vane_like_as_much_more_incidence(model):
+    """§4, Figure 3: the twist ψ turns a primary's vane about its shaft as the incidence does, ψ added to it:
+    primaries twisted by ψ are the vanes of a bird whose primaries' incidences are all ψ larger."""
+    psi = 0.2
+    bird = model.bird
+    rp = bird.feathers.primaries
+    more = dataclasses.replace(rp, incidence_folded=tuple(a + psi for a in rp.incidence_folded),
+                               incidence_spread=tuple(a + psi for a in rp.incidence_spread))
+    turned = build_feathers(dataclasses.replace(bird, feathers=dataclasses.replace(bird.feathers, primaries=more)), model.skeleton)
+    x = model.initial_state()
+    x[[i for i, name in enumerate(model.state_names) if name.startswith("primary_") and name.endswith(".twist")]] = psi
+    for elbow in (None, 0.3):
+        q = _pose(model, elbow=elbow)
+        twisted, by_incidence = model.geometry(q, 0.5, x), turned.geometry(q, 0.5, turned.initial_state())
+        for side in ("left", "right"):
+            name = f"primaries_{side}"
+            numpy.testing.assert_allclose(twisted.corners[name], by_incidence.corners[name], rtol=1e-12, atol=1e-15, err_msg=name)
+        untwisted = model.geometry(q, 0.5, model.initial_state())
+        assert numpy.abs(untwisted.corners["primaries_left"] - twisted.corners["primaries_left"]).max() > 1e-3
 
 
 def test_spread_wing_area_and_span_match_reference(model):

@@ -140,9 +140,8 @@ def link_velocities(tree, q, v):
     """
     sym = np.is_casadi(q, v)
     col = (lambda x: x) if not sym else (lambda x: x if np.is_casadi(x) else _ca.DM(_numpy.asarray(x, dtype=float).reshape(-1, 1)))
-    if sym:
-        q = q if q.shape[1] == 1 else q.T
-        v = v if v.shape[1] == 1 else v.T
+    if sym:  # a numpy one beside a CasADi one becomes a DM column; CasADi rows are read as columns
+        q, v = (a if a.shape[1] == 1 else a.T for a in (col(q), col(v)))
     else:
         q = _numpy.asarray(q, dtype=float).reshape(-1)
         v = _numpy.asarray(v, dtype=float).reshape(-1)
