@@ -302,30 +302,42 @@ def test_link_velocities_match_finite_differences(model):
 # --- geometry -------------------------------------------------------------------------------
 
 
-def test_link_velocities_take_casadi_rows_mixed_inputs_and_numpy_columns(model):
-    """Either of q, v symbolic (the other numpy), both as CasADi rows, or numpy columns: the flat numpy twists."""
-    sk = model.skeleton
+def _check_link_velocities(model, got, want, err):
+    for i, ((u, w), (u0, w0)) in enumerate(zip(got, want)):
+        numpy.testing.assert_allclose(numpy.asarray(u).ravel(), u0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: u of body {i}")
+        numpy.testing.assert_allclose(numpy.asarray(w).ravel(), w0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: w of body {i}")
+
+
+def _traced_link_velocities(model, syms, values, q, v):
+    twists = link_velocities(model.skeleton.tree, q, v)
+    flat = [a for uw in twists for a in uw]
+    assert all(isinstance(a, (ca.SX, ca.DM)) and a.shape == (3, 1) for a in flat)  # DM: the trunk's, from numeric v
+    out = ca.Function("twists", syms, flat)(*values)
+    return list(zip(out[0::2], out[1::2]))
+
+
+def _link_velocity_state(model):
     rng = numpy.random.default_rng(9)
-    q, v = _pose(model, seed=13), rng.normal(size=sk.nv)
-    want = link_velocities(sk.tree, q, v)
+    q, v = _pose(model, seed=13), rng.normal(size=model.skeleton.nv)
+    return q, v, link_velocities(model.skeleton.tree, q, v)
 
-    def check(got, err):
-        for i, ((u, w), (u0, w0)) in enumerate(zip(got, want)):
-            numpy.testing.assert_allclose(numpy.asarray(u).ravel(), u0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: u of body {i}")
-            numpy.testing.assert_allclose(numpy.asarray(w).ravel(), w0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: w of body {i}")
 
-    q_col, v_col, q_row, v_row = ca.SX.sym("q", sk.nq), ca.SX.sym("v", sk.nv), ca.SX.sym("q", 1, sk.nq), ca.SX.sym("v", 1, sk.nv)
-    for err, syms, vals, (qa, va) in (
-        ("q symbolic", [q_col], [q], (q_col, v)),
-        ("v symbolic", [v_col], [v], (q, v_col)),
-        ("rows", [q_row, v_row], [q[None, :], v[None, :]], (q_row, v_row)),
-    ):
-        twists = link_velocities(sk.tree, qa, va)
-        flat = [a for uw in twists for a in uw]
-        assert all(isinstance(a, (ca.SX, ca.DM)) and a.shape == (3, 1) for a in flat), err  # the trunk's: v's entries
-        values = ca.Function("twists", syms, flat)(*vals)
-        check(list(zip(values[0::2], values[1::2])), err)
-    check(link_velocities(sk.tree, q[:, None], v[:, None]), "numpy columns")
+def test_link_velocities_take_casadi_rows_and_numpy_columns(model):
+    """q and v as CasADi rows (1, n), or as numpy columns (n, 1): the flat numpy twists."""
+    sk = model.skeleton
+    q, v, want = _link_velocity_state(model)
+    q_row, v_row = ca.SX.sym("q", 1, sk.nq), ca.SX.sym("v", 1, sk.nv)
+    _check_link_velocities(model, _traced_link_velocities(model, [q_row, v_row], [q[None, :], v[None, :]], q_row, v_row), want, "rows")
+    _check_link_velocities(model, link_velocities(sk.tree, q[:, None], v[:, None]), want, "numpy columns")
+
+
+def test_link_velocities_take_a_numpy_input_beside_a_casadi_one(model):
+    """Either of q, v symbolic and the other numpy: the numpy twists (this raised IndexError before 2026-12-23)."""
+    sk = model.skeleton
+    q, v, want = _link_velocity_state(model)
+    q_s, v_s = ca.SX.sym("q", sk.nq), ca.SX.sym("v", sk.nv)
+    _check_link_velocities(model, _traced_link_velocities(model, [q_s], [q], q_s, v), want, "q symbolic")
+    _check_link_velocities(model, _traced_link_velocities(model, [v_s], [v], q, v_s), want, "v symbolic")
 
 
 def test_wing_spread_is_the_smoothstep_of_the_mean_relative_elbow_and_wrist_bend(model):
