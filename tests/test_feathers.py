@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import casadi as ca
 import numpy
@@ -192,6 +193,15 @@ def test_wrenches_take_casadi_rows_as_well_as_columns(model, kind):
     # a matrix of the right number of entries is not a vector
     with pytest.raises(ParameterError, match=r"^q\.shape = "):
         model.wrenches(**dict(args, q=kind.sym("q", 3, 7)))
+
+
+def test_the_traced_step_calls_no_numpy_function_on_casadi_values(model):
+    """casadi 3.7 lets numpy functions run on CasADi values with a FutureWarning (legacy results that are to
+    change): tracing the step (the overlap scales of bent tips included) must never lean on that."""
+    fresh = build_feathers(model.bird, model.skeleton)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        fresh.casadi_function()
 
 
 def test_numpy_columns_are_read_as_flat_vectors(model):
