@@ -178,7 +178,8 @@ def test_a_numpy_operand_beside_a_casadi_one_takes_the_casadi_path():
         (sp.solve, (A, b), 1),
         (sp.quat_multiply, (qa, qb), 0),
         (sp.quat_multiply, (qa, qb), 1),
-        (sp.outer, (b, vec(4)), 1),  # (a CasADi first operand beside a numpy second is not supported)
+        (sp.outer, (b, vec(4)), 0),
+        (sp.outer, (b, vec(4)), 1),
     ]
     for fun, numeric, k in cases:
         want = fun(*numeric)

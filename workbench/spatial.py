@@ -133,8 +133,9 @@ def mm(a, b):
 
 def outer(a, b):
     """Outer product ``a b^T`` of two vectors: ``(n, m)``."""
-    if np.is_casadi(a, b):
-        return _ca.mtimes(as_vector(a), as_vector(b).T)
+    if np.is_casadi(a, b):  # a numpy operand as a DM column: a 1-D array's .T would stay 1-D
+        a, b = (as_vector(x) if np.is_casadi(x) else _ca.DM(as_vector(x)) for x in (a, b))
+        return _ca.mtimes(a, b.T)
     return _numpy.outer(a, b)
 
 
