@@ -338,7 +338,9 @@ def test_link_velocities_take_casadi_rows_and_numpy_columns(model):
     q, v, want = _link_velocity_state(model)
     q_row, v_row = ca.SX.sym("q", 1, sk.nq), ca.SX.sym("v", 1, sk.nv)
     _check_link_velocities(model, _traced_link_velocities(model, [q_row, v_row], [q[None, :], v[None, :]], q_row, v_row), want, "rows")
-    _check_link_velocities(model, link_velocities(sk.tree, q[:, None], v[:, None]), want, "numpy columns")
+    from_columns = link_velocities(sk.tree, q[:, None], v[:, None])
+    assert all(numpy.shape(a) == (3,) for uw in from_columns for a in uw)  # numpy (3,) each, as documented
+    _check_link_velocities(model, from_columns, want, "numpy columns")
 
 
 def test_link_velocities_take_a_numpy_input_beside_a_casadi_one(model):
