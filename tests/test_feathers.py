@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import warnings
 
 import casadi as ca
 import numpy
@@ -17,7 +18,7 @@ import pytest
 from workbench.birds import available_birds, load_bird
 from workbench.dynamics import forward_dynamics, integrate_configuration
 from workbench.errors import ParameterError
-from workbench.feathers import build_feathers, link_velocities
+from workbench.feathers import build_feathers, link_velocities, wing_spread
 from workbench.skeleton import build_skeleton
 from workbench.wingbeat import CONTROLLED_DOFS
 
@@ -174,6 +175,35 @@ def test_evaluate_traces_when_any_one_input_is_symbolic(model, symbolic):
     assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
 
 
+@pytest.mark.parametrize("kind", [ca.SX, ca.MX])
+def test_wrenches_take_casadi_rows_as_well_as_columns(model, kind):
+    """CasADi vectors given as rows (1, n): the traced wrenches are the numpy path's, for SX and MX alike."""
+    args = _state_args(model, seed=8)
+    f_np, rate_np = model.wrenches(**args)
+    names = ("q", "v", "feather_state", "wind_w")
+    rows = {name: kind.sym(name, 1, numpy.size(args[name])) for name in names}
+    f_sym, rate_sym = model.wrenches(**dict(args, **rows))
+    assert isinstance(f_sym, kind) and isinstance(rate_sym, kind), (type(f_sym), type(rate_sym))
+    assert rate_sym.shape == (model.n_states, 1)
+    traced = ca.Function("wrenches_of_rows", [rows[n] for n in names], [f_sym, rate_sym])
+    f_ca, rate_ca = traced(*(numpy.reshape(args[n], (1, -1)) for n in names))
+    scale_f, scale_r = max(1.0, numpy.abs(f_np).max()), max(1.0, numpy.abs(rate_np).max())
+    assert numpy.abs(numpy.asarray(f_ca) - f_np).max() <= 1e-12 * scale_f
+    assert numpy.abs(numpy.asarray(rate_ca).ravel() - rate_np).max() <= 1e-12 * scale_r
+    # a matrix of the right number of entries is not a vector
+    with pytest.raises(ParameterError, match=r"^q\.shape = "):
+        model.wrenches(**dict(args, q=kind.sym("q", 3, 7)))
+
+
+def test_the_traced_step_calls_no_numpy_function_on_casadi_values(model):
+    """casadi 3.7 lets numpy functions run on CasADi values with a FutureWarning (legacy results that are to
+    change): tracing the step (the overlap scales of bent tips included) must never lean on that."""
+    fresh = build_feathers(model.bird, model.skeleton)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FutureWarning)
+        fresh.casadi_function()
+
+
 def test_numpy_columns_are_read_as_flat_vectors(model):
     """Every numpy entry point flattens its vectors: (n, 1) columns give what (n,) vectors give."""
     args = _state_args(model, seed=6)
@@ -282,6 +312,88 @@ def test_link_velocities_match_finite_differences(model):
 # --- geometry -------------------------------------------------------------------------------
 
 
+def _check_link_velocities(model, got, want, err):
+    for i, ((u, w), (u0, w0)) in enumerate(zip(got, want)):
+        numpy.testing.assert_allclose(numpy.asarray(u).ravel(), u0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: u of body {i}")
+        numpy.testing.assert_allclose(numpy.asarray(w).ravel(), w0, rtol=1e-12, atol=1e-14, err_msg=f"{err}: w of body {i}")
+
+
+def _traced_link_velocities(model, syms, values, q, v):
+    twists = link_velocities(model.skeleton.tree, q, v)
+    flat = [a for uw in twists for a in uw]
+    assert all(isinstance(a, (ca.SX, ca.DM)) and a.shape == (3, 1) for a in flat)  # DM: the trunk's, from numeric v
+    out = ca.Function("twists", syms, flat)(*values)
+    return list(zip(out[0::2], out[1::2]))
+
+
+def _link_velocity_state(model):
+    rng = numpy.random.default_rng(9)
+    q, v = _pose(model, seed=13), rng.normal(size=model.skeleton.nv)
+    return q, v, link_velocities(model.skeleton.tree, q, v)
+
+
+def test_link_velocities_take_casadi_rows_and_numpy_columns(model):
+    """q and v as CasADi rows (1, n), or as numpy columns (n, 1): the flat numpy twists."""
+    sk = model.skeleton
+    q, v, want = _link_velocity_state(model)
+    q_row, v_row = ca.SX.sym("q", 1, sk.nq), ca.SX.sym("v", 1, sk.nv)
+    _check_link_velocities(model, _traced_link_velocities(model, [q_row, v_row], [q[None, :], v[None, :]], q_row, v_row), want, "rows")
+    from_columns = link_velocities(sk.tree, q[:, None], v[:, None])
+    assert all(numpy.shape(a) == (3,) for uw in from_columns for a in uw)  # numpy (3,) each, as documented
+    _check_link_velocities(model, from_columns, want, "numpy columns")
+
+
+def test_link_velocities_take_a_numpy_input_beside_a_casadi_one(model):
+    """Either of q, v symbolic and the other numpy: the numpy twists (this raised IndexError before 2026-12-23)."""
+    sk = model.skeleton
+    q, v, want = _link_velocity_state(model)
+    q_s, v_s = ca.SX.sym("q", sk.nq), ca.SX.sym("v", sk.nv)
+    _check_link_velocities(model, _traced_link_velocities(model, [q_s], [q], q_s, v), want, "q symbolic")
+    _check_link_velocities(model, _traced_link_velocities(model, [v_s], [v], q, v_s), want, "v symbolic")
+
+
+def test_wing_spread_is_the_smoothstep_of_the_mean_relative_elbow_and_wrist_bend(model):
+    """σ = smoothstep(clip((e + w) / 2, 0, 1)), e and w the elbow and wrist bends relative to their limits,
+    smoothstep(s) = 3 s² - 2 s³: by hand at s = 0, 1/4, 1/2, 1 and beyond the limits."""
+    lim = model.bird.limits
+    (e_lo, e_hi), (w_lo, w_hi) = lim.elbow_bend, lim.wrist_bend
+    cases = [  # (elbow fraction, wrist fraction, σ)
+        (0.0, 0.0, 0.0),
+        (0.5, 0.0, 0.15625),  # s = 1/4: 3/16 - 2/64
+        (0.0, 1.0, 0.5),  # s = 1/2, the elbow and the wrist counted alike
+        (1.0, 0.0, 0.5),
+        (0.75, 0.25, 0.5),
+        (1.0, 1.0, 1.0),
+        (1.4, 1.4, 1.0),  # beyond the spread limits: clipped, still fully spread
+        (-0.4, -0.4, 0.0),
+    ]
+    for fe, fw, sigma in cases:
+        q = _pose(model, elbow=e_lo + fe * (e_hi - e_lo), wrist=w_lo + fw * (w_hi - w_lo))
+        for side in ("left", "right"):
+            assert wing_spread(q, model.skeleton, side) == pytest.approx(sigma, abs=1e-12), (fe, fw, side)
+
+
+def test_a_primarys_twist_turns_its_vane_like_as_much_more_incidence(model):
+    """§4, Figure 3: the twist ψ turns a primary's vane about its shaft as the incidence does, ψ added to it:
+    primaries twisted by ψ are the vanes of a bird whose primaries' incidences are all ψ larger."""
+    psi = 0.2
+    bird = model.bird
+    rp = bird.feathers.primaries
+    more = dataclasses.replace(rp, incidence_folded=tuple(a + psi for a in rp.incidence_folded),
+                               incidence_spread=tuple(a + psi for a in rp.incidence_spread))
+    turned = build_feathers(dataclasses.replace(bird, feathers=dataclasses.replace(bird.feathers, primaries=more)), model.skeleton)
+    x = model.initial_state()
+    x[[i for i, name in enumerate(model.state_names) if name.startswith("primary_") and name.endswith(".twist")]] = psi
+    for elbow in (None, 0.3):
+        q = _pose(model, elbow=elbow)
+        twisted, by_incidence = model.geometry(q, 0.5, x), turned.geometry(q, 0.5, turned.initial_state())
+        for side in ("left", "right"):
+            name = f"primaries_{side}"
+            numpy.testing.assert_allclose(twisted.corners[name], by_incidence.corners[name], rtol=1e-12, atol=1e-15, err_msg=name)
+        untwisted = model.geometry(q, 0.5, model.initial_state())
+        assert numpy.abs(untwisted.corners["primaries_left"] - twisted.corners["primaries_left"]).max() > 1e-3
+
+
 def test_spread_wing_area_and_span_match_reference(model):
     bird = model.bird
     g = model.geometry(_pose(model), math.radians(30), model.initial_state())
@@ -357,6 +469,31 @@ def test_primaries_are_rooted_along_the_hand_from_the_wrist(model):
     for side, sign in (("left", 1.0), ("right", -1.0)):
         g = next(g for g in model.groups if g.name == f"primaries_{side}")
         numpy.testing.assert_allclose(g.roots, numpy.c_[numpy.zeros(n), sign * fractions * model.bird.skeleton.hand.length, numpy.zeros(n)], rtol=1e-12, atol=1e-15)
+
+
+def test_rectrices_are_rooted_evenly_across_the_tail_base_of_the_files_half_width(model):
+    """``root_halfwidth_m`` is half the width of the tail's base: the 2n roots of the tail sit at the centres of 2n
+    equal strips across it, so rectrix k of a half (0 = central) is at h (k + 1/2) / n and the outermost half a
+    strip inside the edge, h (n - 1/2) / n."""
+    h = model.bird.feathers.rectrices.root_halfwidth
+    n = len(model.bird.feathers.rectrices.lengths)
+    # the bird files' h and the left roots in mm, by hand
+    h_file, roots_mm = {
+        "eagle": (0.03, [2.5, 7.5, 12.5, 17.5, 22.5, 27.5]),
+        "raven": (0.015, [1.25, 3.75, 6.25, 8.75, 11.25, 13.75]),
+        "sparrow": (0.006, [0.5, 1.5, 2.5, 3.5, 4.5, 5.5]),
+    }[model.bird.name]
+    assert h == h_file and n == len(roots_mm)
+    numpy.testing.assert_allclose(1e3 * h * (numpy.arange(n) + 0.5) / n, roots_mm, rtol=1e-12)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        g = next(g for g in model.groups if g.name == f"rectrices_{side}")
+        want = numpy.c_[numpy.zeros(n), sign * h * (numpy.arange(n) + 0.5) / n, numpy.zeros(n)]
+        numpy.testing.assert_allclose(g.roots, want, rtol=1e-12, atol=1e-15)
+        assert abs(g.roots[-1, 1]) == pytest.approx(h - h / (2 * n), rel=1e-12)
+    # evenly spaced across the midline too: the central pair is one strip apart
+    left, right = (next(g for g in model.groups if g.name == f"rectrices_{s}").roots[:, 1] for s in ("left", "right"))
+    across = numpy.r_[right[::-1], left]
+    numpy.testing.assert_allclose(numpy.diff(across), h / n, rtol=1e-12)
 
 
 def test_the_outermost_rectrix_fans_to_the_tail_spread_and_the_rest_evenly(model):
@@ -505,6 +642,41 @@ def test_zero_airspeed_gives_zero_wrench(model):
     f_s, r_s = model.wrenches(ca.DM(q), ca.DM.zeros(sk.nv), 0.5, x_s, w_s)
     jac = ca.Function("j", [x_s, w_s], [ca.jacobian(ca.vertcat(ca.vec(f_s), r_s), ca.vertcat(x_s, w_s))])
     assert numpy.all(numpy.isfinite(numpy.asarray(jac(x, numpy.zeros(3)))))
+
+
+def test_in_still_air_the_springs_alone_set_the_rates_and_the_stiffness(model):
+    """No airspeed, no aerodynamic torque: §4's fully damped law c θ̇ = -k0 (1 + (θ/θ_ref)²) θ with c = τ k0 gives
+    θ̇ = -(1 + (θ/θ_ref)²) θ / τ and the stiffness -dθ̇/dθ = (1 + 3 (θ/θ_ref)²) / τ, per bend state with the row's
+    bend constants and per primary twist with its twist constants (the bird file's numbers; k0 cancels)."""
+    sk = model.skeleton
+    q = _pose(model)
+    x = numpy.random.default_rng(12).normal(scale=0.3, size=model.n_states)  # up to about 3 θ_ref: the stiffening counts
+    rows = {"primary": "primaries", "secondary": "secondaries", "rectrix": "rectrices"}
+    ref, tau = numpy.empty(model.n_states), numpy.empty(model.n_states)
+    for i, name in enumerate(model.state_names):
+        rp = model.bird.feathers.row(rows[name.split("_")[0]])
+        twist = name.endswith(".twist")
+        ref[i] = rp.twist_stiffening if twist else rp.bend_stiffening
+        tau[i] = rp.twist_time_constant if twist else rp.bend_time_constant
+    r = x / ref
+    assert numpy.abs(r).max() > 2.0
+    rate_want, stiffness_want = -(1.0 + r**2) * x / tau, (1.0 + 3.0 * r**2) / tau
+    f, rate, stiffness = model.evaluate(q, numpy.zeros(sk.nv), 0.5, x, numpy.zeros(3))
+    assert numpy.all(f == 0)
+    numpy.testing.assert_allclose(rate, rate_want, rtol=1e-12)
+    numpy.testing.assert_allclose(stiffness, stiffness_want, rtol=1e-12)
+    f_ca, rate_ca, stiffness_ca = model.casadi_function()(q, numpy.zeros(sk.nv), 0.5, x, numpy.zeros(3))[:3]
+    numpy.testing.assert_allclose(numpy.asarray(rate_ca).ravel(), rate_want, rtol=1e-12)
+    numpy.testing.assert_allclose(numpy.asarray(stiffness_ca).ravel(), stiffness_want, rtol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["q", "v", "feather_state", "wind_w"])
+def test_a_wrong_size_names_the_argument(model, name):
+    args = _state_args(model, seed=3)
+    short = numpy.asarray(args[name])[:-1]
+    for bad in (short, ca.DM(short), ca.SX.sym(name, short.size)):
+        with pytest.raises(ParameterError, match=rf"^{name}\.shape = "):
+            model.wrenches(**dict(args, **{name: bad}))
 
 
 def gliding_ratios(model, alphas_deg=(-4, -2, 0, 2, 4, 6)):
