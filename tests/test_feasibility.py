@@ -81,3 +81,35 @@ def test_bad_input_is_named(eagle):
         feasibility.path_demands(eagle, 42)
     with pytest.raises(ParameterError, match="load_factor"):
         feasibility.stall_speed(eagle, -1.0)
+
+
+def test_power_curve_by_hand_and_its_minimum_found_numerically(eagle):
+    """Pennycuick's three parts with the eagle's numbers typed in; V_mp and P_am found by scipy, not the formula."""
+    from scipy.optimize import minimize_scalar
+
+    m, b, S, rho, g = 3.7, 2.03, 0.597, 1.225, 9.81
+    assert (float(eagle.mass), float(eagle.reference.span), float(eagle.reference.wing_area)) == (m, b, S)
+    speeds = numpy.array([6.0, 11.9, 20.0])
+    p = feasibility.power_required(eagle, speeds)
+    induced = 2 * 1.2 * (m * g) ** 2 / (math.pi * b**2 * rho * speeds)
+    parasite = 0.5 * rho * speeds**3 * 0.00813 * m**0.666 * 0.1
+    assert p.induced == pytest.approx(induced, rel=1e-12)
+    assert p.parasite == pytest.approx(parasite, rel=1e-12)
+    least = minimize_scalar(lambda v: 2 * 1.2 * (m * g) ** 2 / (math.pi * b**2 * rho * v) + 0.5 * rho * v**3 * 0.00813 * m**0.666 * 0.1, bounds=(1, 40), method="bounded", options={"xatol": 1e-9})
+    assert p.minimum_power_speed == pytest.approx(least.x, rel=1e-6)
+    assert feasibility.minimum_power_speed(eagle) == pytest.approx(least.x, rel=1e-6)
+    assert p.profile == pytest.approx(8.4 / (b**2 / S) * least.fun, rel=1e-9)
+    assert p.total == pytest.approx(induced + parasite + p.profile, rel=1e-12)
+    # an eagle cruising at 11.9 m/s needs about 40 W (Pennycuick's curve), a sparrow a fraction of a watt
+    assert 30 < float(feasibility.power_required(eagle, 11.9).total) < 50
+    assert float(feasibility.power_required("sparrow", 9.0).total) < 1.0
+
+
+def test_power_curve_refuses_what_it_cannot_answer(eagle):
+    for bad in (0.0, -3.0, float("nan"), []):
+        with pytest.raises(ParameterError, match="speed"):
+            feasibility.power_required(eagle, bad)
+    with pytest.raises(ParameterError, match="rho"):
+        feasibility.power_required(eagle, 10.0, rho=0.0)
+    with pytest.raises(ParameterError, match="mass"):
+        feasibility.body_frontal_area(0.0)

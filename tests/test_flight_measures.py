@@ -89,3 +89,34 @@ def test_beats_at_a_duration_bound_count_only_cruise_beats(full_path):
     ]
     run = SimpleNamespace(beats=beats, path=full_path)
     assert results._at_bounds(run) == 3  # at lo, at hi, and within 0.1 % of lo; not 0.3 s, not the climb
+
+
+def _power_result(torques, rates, times, beats, velocity):
+    """A hand-made result: joint torques per step, joint rates per state (the first state's rates unused)."""
+    from workbench.state import N_RIGID, StateLayout
+
+    states = numpy.zeros((len(times), N_RIGID))
+    states[:, StateLayout.JOINT_RATES] = rates
+    traj = SimpleNamespace(times=numpy.asarray(times, float), states=states, joint_torques=numpy.asarray(torques, float), velocity=numpy.asarray(velocity, float))
+    return SimpleNamespace(trajectory=traj, beats=beats)
+
+
+def test_beat_power_is_the_positive_joint_work_per_second():
+    """τ·q̇ of the new rate, positive part per joint, summed over a beat's steps and divided by its length."""
+    from workbench.skeleton import TREE_DOFS
+
+    times = numpy.arange(0.0, 1.0001, 0.1)  # 10 steps of 0.1 s
+    torques = numpy.zeros((10, len(TREE_DOFS)))
+    rates = numpy.zeros((11, len(TREE_DOFS)))
+    torques[:, 0], rates[1:, 0] = 2.0, 3.0  # joint 0: +6 W throughout
+    torques[:, 5], rates[1:, 5] = 4.0, -1.0  # joint 5: -4 W, absorbed, counts 0
+    torques[5:, 7], rates[6:, 7] = -1.0, -5.0  # joint 7: +5 W in the second half only
+    rates[0, :] = 100.0  # the first state's rates never multiply a torque
+    velocity = numpy.zeros((11, 3))
+    velocity[:, 0] = numpy.linspace(10.0, 12.0, 11)
+    beats = [SimpleNamespace(start=0.0, duration=0.5), SimpleNamespace(start=0.5, duration=0.5)]
+    power, speed = results.beat_mechanical_power(_power_result(torques, rates, times, beats, velocity))
+    assert power == pytest.approx([6.0, 11.0], rel=1e-12)
+    assert speed == pytest.approx([numpy.mean(velocity[1:6, 0]), numpy.mean(velocity[6:11, 0])], rel=1e-12)
+    empty = results.beat_mechanical_power(_power_result(torques, rates, times, [], velocity))
+    assert empty[0].size == 0 and empty[1].size == 0

@@ -206,6 +206,14 @@ def test_a_climb_too_steep_is_reported_not_a_crash(tmp_path, eagle_sim):
     nearest = dense[np.argmin(((bird[:, None, :] - dense[None, :, :]) ** 2).sum(axis=2), axis=1)]
     assert summary["max_sink_below_path_m"] == pytest.approx(max(0.0, float((nearest[:, 2] - bird[:, 2]).max())), abs=2e-3)
     assert summary["max_sink_below_path_m"] > 1.0
+    # each beat's joint power from the joints' angle steps τ·Δq (semi-implicit Euler: Δq = q̇_new dt), not their rates
+    from workbench.state import StateLayout
+
+    work = np.maximum(traj.joint_torques * np.diff(traj.states[:, StateLayout.JOINT_ANGLES], axis=0), 0.0).sum(axis=1)
+    for b, row in zip(result.beats, summary["per_beat"]):
+        steps = (traj.times[:-1] >= b.start - 1e-9) & (traj.times[:-1] < b.start + b.duration - 1e-9)
+        assert row["mechanical_power_w"] == pytest.approx(work[steps].sum() / b.duration, rel=1e-6)
+    assert summary["cruise_power_over_pennycuick"] == pytest.approx(summary["cruise_mechanical_power_w"] / summary["pennycuick_power_w"])
 
 
 def test_annealing_finds_a_cruise_beat_that_flies(eagle_sim):

@@ -627,10 +627,19 @@ def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, 
         f"{s['cruise_wingbeat_frequency_hz']:.2f} Hz (Pennycuick 1996: {s['reference']['pennycuick_1996_hz']:.2f} Hz), Strouhal number "
         f"{s['strouhal_number']:.2f} (cruising birds 0.2-0.4), largest bank {s['max_bank_deg'] or 0:.0f} deg, "
         f"largest sink below the path {s['max_sink_below_path_m']:.2f} m"
+        + _power_words(s)
     )
     if s["message"]:
         _say(s["message"])
     return written
+
+
+def _power_words(summary) -> str:
+    """The cruise beats' joint power beside Pennycuick's power curve, for the command's last line."""
+    power, needed = summary.get("cruise_mechanical_power_w"), summary.get("pennycuick_power_w")
+    if power is None or needed is None:
+        return ""
+    return f"; cruise joint power {power:.3g} W, {power / needed:.1f}x Pennycuick's {needed:.2g} W"
 
 
 #: How the command names a run's status (summary.json's ``status``).

@@ -24,6 +24,26 @@ tethered lift, lesson 07), and the point mass ignores the body's rotation.
 Its use is to tell a path a bird cannot plausibly fly from a synthesis that
 fails: the shipped landings ask an eagle for level flight at 2.5 m/s, a
 third of its 7.4 m/s stall speed, where gliding gives a ninth of its weight.
+
+The power a real bird needs
+---------------------------
+:func:`power_required` is the yardstick for a synthesized flight's effort:
+Pennycuick's flight-mechanics power curve (Pennycuick 2008, *Modelling the
+Flying Bird*, ch. 3; the model of his program Flight), the mechanical power
+of steady level flapping flight at speed ``V``:
+
+* induced power ``P_ind = 2 k (m g)² / (π b² ρ V)`` (an actuator disc of the
+  span's diameter, induced-power factor ``k = 1.2``);
+* parasite power ``P_par = ½ ρ V³ S_b C_Db``, the body's frontal area
+  ``S_b = 0.00813 m^0.666`` m² and its drag coefficient ``C_Db = 0.1``;
+* profile power ``P_pro = (C_pro / AR) P_am``, ``C_pro = 8.4``, ``AR = b²/S``
+  and ``P_am`` the least ``P_ind + P_par`` over speed (at the minimum-power
+  speed ``V_mp = (2 k (m g)² / (3 π b² ρ² S_b C_Db / 2))^(1/4)``).
+
+It holds for forward flight well above the hovering range (``V ≳ V_mp / 2``)
+and leaves out the inertial power of flapping, which Pennycuick takes to be
+recovered elastically. :func:`workbench.results.beat_mechanical_power` is the
+model's counterpart: the positive work of its joint torques per second.
 """
 
 from __future__ import annotations
@@ -38,7 +58,20 @@ from workbench.birds import Bird, load_bird
 from workbench.errors import ParameterError
 from workbench.path import FlightPath, Scenario, load_scenario
 
-__all__ = ["GRAVITY", "PathDemands", "coefficient_maximum", "stall_speed", "path_demands"]
+__all__ = [
+    "GRAVITY",
+    "PathDemands",
+    "coefficient_maximum",
+    "stall_speed",
+    "path_demands",
+    "INDUCED_POWER_FACTOR",
+    "BODY_DRAG_COEFFICIENT",
+    "PROFILE_POWER_CONSTANT",
+    "body_frontal_area",
+    "PowerRequired",
+    "power_required",
+    "minimum_power_speed",
+]
 
 #: m/s², the standard gravity the synthesis uses (:data:`workbench.dynamics.GRAVITY` points down with it).
 GRAVITY = 9.81
@@ -151,6 +184,66 @@ def path_demands(bird, path, samples: int = 400, rho: float = AIR_DENSITY) -> Pa
         drag_per_weight_max=dynamic * coefficient_maximum(bird.drag) / weight,
         stall_speed=numpy.sqrt(2.0 * weight * load / (rho * area * cl_max)),
     )
+
+
+# --- Pennycuick's power curve (module docstring, "The power a real bird needs") ---------------
+
+#: ``k``, induced power over that of an ideal actuator disc (Pennycuick 2008, ch. 3; Flight's default).
+INDUCED_POWER_FACTOR = 1.2
+#: ``C_Db``, the body's drag coefficient on its frontal area (Pennycuick 2008, ch. 3; Flight's default since 2008).
+BODY_DRAG_COEFFICIENT = 0.1
+#: ``C_pro``: profile power is ``C_pro / AR`` times the absolute minimum power (Pennycuick 2008, ch. 3).
+PROFILE_POWER_CONSTANT = 8.4
+
+
+def body_frontal_area(mass: float) -> float:
+    """``S_b = 0.00813 m^0.666`` (m², ``m`` in kg): the body's frontal area, Pennycuick 2008's regression on frozen bodies."""
+    if not (mass > 0 and math.isfinite(mass)):
+        raise ParameterError("mass", mass, "a body mass > 0 (kg)")
+    return 0.00813 * float(mass) ** 0.666
+
+
+@dataclasses.dataclass(frozen=True)
+class PowerRequired:
+    """Pennycuick's mechanical power of steady level flight at each ``speed`` (W), by its three parts."""
+
+    speed: numpy.ndarray  #: m/s
+    induced: numpy.ndarray  #: W, P_ind
+    parasite: numpy.ndarray  #: W, P_par
+    profile: float  #: W, P_pro (the same at every speed)
+    minimum_power_speed: float  #: m/s, V_mp
+
+    @property
+    def total(self) -> numpy.ndarray:
+        """``P_ind + P_par + P_pro`` (W)."""
+        return self.induced + self.parasite + self.profile
+
+
+def _power_constants(bird, rho):
+    bird = _bird(bird)
+    if not (rho > 0 and math.isfinite(rho)):
+        raise ParameterError("rho", rho, "an air density > 0 (kg/m³)")
+    weight = float(bird.mass) * GRAVITY
+    span, area = float(bird.reference.span), float(bird.reference.wing_area)
+    induced = 2.0 * INDUCED_POWER_FACTOR * weight**2 / (math.pi * span**2 * rho)  # P_ind = induced / V
+    parasite = 0.5 * rho * body_frontal_area(float(bird.mass)) * BODY_DRAG_COEFFICIENT  # P_par = parasite V³
+    v_mp = (induced / (3.0 * parasite)) ** 0.25  # d/dV (a/V + b V³) = 0
+    p_am = induced / v_mp + parasite * v_mp**3
+    return induced, parasite, v_mp, PROFILE_POWER_CONSTANT * area / span**2 * p_am
+
+
+def minimum_power_speed(bird, rho: float = AIR_DENSITY) -> float:
+    """``V_mp`` (m/s): the speed of least induced plus parasite power (Pennycuick 2008, ch. 3)."""
+    return _power_constants(bird, rho)[2]
+
+
+def power_required(bird, speed, rho: float = AIR_DENSITY) -> PowerRequired:
+    """Pennycuick's power curve of ``bird`` at ``speed`` (m/s, > 0; scalar or array): module docstring."""
+    v = numpy.asarray(speed, dtype=float)
+    if v.size == 0 or not numpy.all(numpy.isfinite(v)) or numpy.any(v <= 0):
+        raise ParameterError("speed", speed, "forward speeds > 0 (m/s)")
+    induced, parasite, v_mp, profile = _power_constants(bird, rho)
+    return PowerRequired(speed=v, induced=induced / v, parasite=parasite * v**3, profile=float(profile), minimum_power_speed=float(v_mp))
 
 
 def _arrival_times(s, speed) -> numpy.ndarray:

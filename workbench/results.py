@@ -453,6 +453,48 @@ def strouhal_number(result, samples_per_beat: int = 24) -> float:
     return float(_numpy.median(values)) if values else float("nan")
 
 
+def beat_mechanical_power(result) -> tuple[_numpy.ndarray, _numpy.ndarray]:
+    """Each beat's mean positive joint power (W) and mean speed (m/s), from its committed steps.
+
+    The work of step ``k`` at joint ``j`` is ``τ_j Δq_j = τ_j q̇_j(k+1) dt``
+    (the torque is held over the step, and semi-implicit Euler moves ``q``
+    with the new rate); only its positive part counts, as a muscle does not
+    take work back (no elastic storage). Summed over the joints and the
+    beat's steps ``[start, start + duration)``, divided by the duration. The
+    counterpart of :func:`workbench.feasibility.power_required`, which has no
+    inertial power: a flight at a few times Pennycuick's power flaps harder
+    than a bird would.
+    """
+    traj, beats = result.trajectory, result.beats
+    times = _numpy.asarray(traj.times, dtype=float)
+    if not beats or times.size < 2 or traj.joint_torques is None:
+        return _numpy.zeros(0), _numpy.zeros(0)
+    rates = _numpy.asarray(traj.states, dtype=float)[1:, StateLayout.JOINT_RATES]
+    work = _numpy.maximum(_numpy.asarray(traj.joint_torques, dtype=float) * rates, 0.0).sum(axis=1) * _numpy.diff(times)
+    speed = _numpy.linalg.norm(_numpy.asarray(traj.velocity, dtype=float), axis=1)
+    power, speeds = [], []
+    for b in beats:
+        steps = (times[:-1] >= b.start - 1e-9) & (times[:-1] < b.start + b.duration - 1e-9)
+        power.append(float(work[steps].sum()) / b.duration if steps.any() else _numpy.nan)
+        speeds.append(float(speed[1:][steps].mean()) if steps.any() else _numpy.nan)
+    return _numpy.array(power), _numpy.array(speeds)
+
+
+def cruise_power(result) -> dict:
+    """The cruise beats' median mechanical power (W) beside Pennycuick's power at their median speed (None without beats)."""
+    from workbench.feasibility import power_required
+
+    power, speed = beat_mechanical_power(result)
+    if power.size == 0 or not _numpy.isfinite(power).any():
+        return {"cruise_mechanical_power_w": None, "pennycuick_power_w": None, "cruise_power_over_pennycuick": None}
+    cruise = cruise_beats(result.path, result.beats)
+    pick = cruise if cruise.any() else _numpy.ones_like(cruise)
+    p, v = float(_numpy.nanmedian(power[pick])), float(_numpy.nanmedian(speed[pick]))
+    bird = result.bird_file or result.bird
+    needed = float(power_required(bird, max(v, 1e-3)).total) if v > 0 else _numpy.nan
+    return {"cruise_mechanical_power_w": p, "pennycuick_power_w": needed, "cruise_power_over_pennycuick": p / needed}
+
+
 # --- writing ---------------------------------------------------------------------------
 
 
@@ -485,6 +527,7 @@ def summarize(result) -> dict:
     traj = result.trajectory
     lost = result.settings.lost_distance
     bank, desired_bank = bank_errors(result)
+    power, _ = beat_mechanical_power(result)
     summary = {
         "format_version": FORMAT_VERSION,
         "bird": result.bird,
@@ -511,6 +554,7 @@ def summarize(result) -> dict:
         "max_bank_deg": float(_numpy.abs(bank_angles(traj.quaternion, traj.velocity)).max()) if len(traj.times) else None,  # every sample
         "max_bank_error_deg": float(_numpy.abs(bank - desired_bank).max()) if bank.size else None,
         "max_sink_below_path_m": sink_below_path(result),
+        **cruise_power(result),
         "reference": result.reference,
         "per_beat": [
             {
@@ -533,6 +577,7 @@ def summarize(result) -> dict:
                 "optimizer_status": b.optimizer_status,
                 "bank_deg": float(bank[i]),
                 "desired_bank_deg": float(desired_bank[i]),
+                "mechanical_power_w": float(power[i]),
             }
             for i, b in enumerate(result.beats)
         ],
