@@ -374,3 +374,22 @@ def test_feathers_refuse_bad_input():
         vb.plot_primary_twist("eagle", angle_deg=-10.0)  # the size of the angle; the strokes give the sign
     with pytest.raises(ParameterError, match="feather_index"):
         vb.section_plane(vb.feather_scene("eagle").rest, 40)
+
+
+@pytest.mark.parametrize("make", ["explore_skeleton", "explore_feathers"])
+def test_bird_apps_text_is_readable_on_screen(make, capsys):
+    """Lessons 05 and 06: every text of the app's figure shows at >= 9 points (issue 14: they read as 4.5-5)."""
+    from workbench.viz.apps import MIN_TEXT_PT, small_texts
+
+    app = getattr(vb, make)("eagle")
+    assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
+    app.controls["bird"].value = "sparrow"  # a new bird rebuilds the axes and their texts
+    assert app.status.value == ""
+    assert small_texts(app.figure) == []
+    capsys.readouterr()
+
+
+def test_feather_readout_is_readable():
+    app = vb.explore_feathers("eagle")
+    size = re.search(r"font-size:(\d+)px", app.readout.value)
+    assert size and int(size.group(1)) * 72 / 96 >= 9.0  # CSS px to pt

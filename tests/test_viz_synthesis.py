@@ -258,3 +258,20 @@ def test_evaluate_matches_objective_module(problem, start):
     traj, ev = start
     again = evaluate(traj, problem.path, problem.bird.weights, problem.bird.mass, [problem.beat(problem.x_start)], [0.0], window=problem.window)
     assert again.total == pytest.approx(ev.total, rel=1e-12)
+
+
+def test_frequency_steps_draw_the_last_beat(flights_dir):
+    """Lesson 10: the step line holds every beat's frequency over its own stretch, the last one to the flight's end."""
+    run = vs.load_flights(flights_dir)["eagle-cruise"]
+    d = vs.flight_data(run)
+    edges, frequencies = vs.beat_frequency_steps(run)
+    assert len(edges) == len(frequencies) + 1 == len(d.beat_starts) + 1
+    np.testing.assert_allclose(edges[:-1], d.beat_starts)
+    np.testing.assert_allclose(frequencies, 1.0 / d.beat_durations)
+    assert edges[-1] == pytest.approx(d.times[-1]) and edges[-1] > edges[-2]
+    fig = vs.plot_flight_speed(run)
+    twin = fig.axes[-1]
+    (steps,) = [p for p in twin.patches if p.get_label() == "wingbeat frequency"]
+    drawn = steps.get_path().vertices  # the line ends with the last beat's tread, from its start to the flight's end
+    drawn = drawn[np.r_[True, np.any(np.diff(drawn, axis=0) != 0, axis=1)]]  # without repeated vertices
+    np.testing.assert_allclose(drawn[-2:], [[edges[-2], frequencies[-1]], [edges[-1], frequencies[-1]]])

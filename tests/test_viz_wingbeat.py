@@ -235,3 +235,64 @@ def test_blitting_apps_show_the_full_figure(make, capsys):
     differ = np.abs(blit - full).max(axis=-1) > 0
     assert differ.mean() < 2e-3, f"{differ.sum()} pixels differ"  # anti-aliased edges drawn in another order
     capsys.readouterr()
+
+
+# --- issue 14: lesson 02 readable and draggable, lesson 03's linear blend -------------------------
+
+
+def test_phase_app_sliders_keep_a_draggable_track():
+    """A long label has a box of its own; what is left of the slider's width is the track (>= 200 px)."""
+    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
+
+    app = viz.explore_phase_transform()
+    for name in ("u_alpha", "u_beta"):
+        control = app.controls[name]
+        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
+        assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (name, width, label)
+
+
+@pytest.mark.parametrize("make", ["explore_phase_transform"])
+def test_phase_app_text_is_readable_on_screen(make, capsys):
+    """Every text of the figure, tick labels included, shows at >= 9 points (issue 14: the ticks were 5.8)."""
+    from workbench.viz.apps import MIN_TEXT_PT, small_texts
+
+    app = getattr(viz, make)()
+    assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
+    app.controls["u_alpha"].value = 0.7  # and after a move
+    assert small_texts(app.figure) == []
+    capsys.readouterr()
+
+
+def test_small_texts_sees_the_too_small_text():
+    """The check itself can fail: 7-point ticks at 80 dpi read as 5.8 points."""
+    from workbench.viz.apps import app_figure, display_points, small_texts
+
+    fig = app_figure((4.0, 3.0), dpi=80)
+    ax = fig.add_subplot()
+    ax.tick_params(labelsize=7)
+    ax.set_title("big enough", fontsize=12)
+    found = small_texts(fig)
+    assert found and all(points == pytest.approx(7 * 80 / 96, abs=0.01) for _, points in found)
+    assert "big enough" not in [text for text, _ in found]
+    assert display_points(fig, 10.8) == pytest.approx(9.0)
+
+
+def test_blending_app_switches_to_a_linear_weight_and_shows_the_qdot_jump():
+    app = viz.explore_blending()
+    quintic = _ydata(app.figure)
+    assert "continuous (q* is C1)" in html.unescape(app.readout.value)
+    app.controls["weight"].value = "linear"
+    assert app.status.value == ""
+    assert _changed(quintic, _ydata(app.figure))
+    text = html.unescape(app.readout.value)
+    assert "only C0" in text and "C1" not in text.replace("only C0", "")
+
+
+def test_blend_jumps_with_a_linear_weight_are_wdot_times_the_gap():
+    first, second = wb.WingbeatParams(), viz._default_second_beat()
+    tb = 0.07
+    quintic = viz.blend_jumps(first, second, half_width=tb)
+    linear = viz.blend_jumps(first, second, half_width=tb, weight="linear")
+    assert quintic.blended_qdot.max() < 1e-5
+    assert math.degrees(linear.blended_qdot.max()) > 10.0  # deg/s: a real jump (113 deg/s for the dihedral)
+    assert linear.blended_q.max() < 1e-6  # q* stays continuous

@@ -511,3 +511,35 @@ def test_joint_limits_boundaries():
     wb.JointLimits(**{**{k: tuple(math.radians(v) for v in p) for k, p in base.items()}, "tail_bend": (-math.pi, math.pi)})
     same = wb.JointLimits.from_degrees(**{**base, "shoulder_twist_folded": base["shoulder_twist"]})
     assert same.shoulder_twist_folded == same.shoulder_twist
+
+
+# --- the linear blend weight: the C0 foil of lesson 03 (issue 14) ---------------------------------
+
+
+def test_linear_blend_weight_is_a_ramp_with_a_jumping_slope():
+    t = numpy.array([0.0, 0.1, 0.15, 0.2, 0.3])
+    w, dw = wb.linear_blend_weight(t, 0.1, 0.2)
+    numpy.testing.assert_allclose(w, [0.0, 0.0, 0.5, 1.0, 1.0])
+    numpy.testing.assert_allclose(dw, [0.0, 0.0, 10.0, 0.0, 0.0])  # 1 / (end - start) strictly inside only
+    assert set(wb.BLEND_WEIGHTS) == {"quintic", "linear"}
+    assert wb.BLEND_WEIGHTS["quintic"] is wb.blend_weight
+
+
+def test_linear_blend_keeps_q_continuous_and_breaks_qdot_by_wdot_times_the_gap():
+    first = wb.WingbeatParams()
+    second = first.replace(duration=0.28, alpha=0.6, beta=0.6)
+    tb, eps = 0.05, 1e-9
+    ts = first.duration - tb
+    t = numpy.array([ts - eps, ts + eps])
+    linear = wb.blend(first, second, t, half_width=tb, weight="linear")
+    quintic = wb.blend(first, second, t, half_width=tb)
+    gap = wb.targets(second, ts - first.duration).q - wb.targets(first, ts).q  # q*_B - q*_A at t_s
+    assert numpy.abs(numpy.diff(linear.q, axis=1)).max() < 1e-6
+    numpy.testing.assert_allclose(numpy.diff(linear.qdot, axis=1)[:, 0], gap / (2 * tb), rtol=1e-5, atol=1e-6)
+    assert numpy.abs(numpy.diff(quintic.qdot, axis=1)).max() < 1e-5  # the default stays C1
+    assert numpy.abs(gap).max() > 1e-3  # the beats differ there, so the linear jump is real
+
+
+def test_blend_rejects_an_unknown_weight_by_name():
+    with pytest.raises(ParameterError, match="weight"):
+        wb.blend(wb.WingbeatParams(), wb.WingbeatParams(), 0.1, weight="cubic")

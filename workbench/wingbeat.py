@@ -646,6 +646,26 @@ def blend_weight(t, start, end):
     return w, dw
 
 
+def linear_blend_weight(t, start, end):
+    """A straight ramp from 0 at ``start`` to 1 at ``end``, ``w = x``, and its time derivative: the C0 foil of §4.3.
+
+    Not what the synthesis blends with (:func:`blend_weight` is): lesson 03
+    switches to it to show what the paper's "smooth" blend avoids. ``q*``
+    stays continuous, but ``ẇ`` jumps from 0 to ``1 / (end - start)`` at
+    ``start`` and back at ``end``, so ``q̇*`` (through ``ẇ (q*_B − q*_A)``)
+    jumps there.
+    """
+    width = end - start
+    x = np.clip((t - start) / width, 0.0, 1.0)
+    inside = (t - start) * (end - t) > 0.0  # strictly between the ends: the ramp's slope
+    dw = np.where(inside, 1.0 / width, 0.0)
+    return x, dw
+
+
+#: The blend weights :func:`blend` takes by name: the workbench's C2 quintic (the default) and the C0 ramp.
+BLEND_WEIGHTS = {"quintic": blend_weight, "linear": linear_blend_weight}
+
+
 #: ``tb`` over a beat's duration: a transition blends over a quarter of a beat on either side (§4.3).
 BLEND_FRACTION = 0.25
 
@@ -672,6 +692,7 @@ def blend(
     limits: JointLimits = DEFAULT_LIMITS,
     half_width=None,
     transition=None,
+    weight="quintic",
 ) -> Targets:
     """PD targets across the transition from one beat to the next (§4.3).
 
@@ -693,26 +714,35 @@ def blend(
         the shorter beat, so that a beat's two blends never overlap.
     transition : float, optional
         ``tT``, the time the first beat ends; default ``first.duration``.
+    weight : str
+        A name of :data:`BLEND_WEIGHTS`: ``"quintic"`` (C2, the workbench's
+        reading of §4.3, which the synthesis uses) or ``"linear"`` (``w = x``:
+        ``q*`` continuous, ``q̇*`` not, lesson 03).
     """
+    if weight not in BLEND_WEIGHTS:
+        raise ParameterError("weight", weight, f"one of {sorted(BLEND_WEIGHTS)}")
     shorter = min(float(first.duration), float(second.duration))
     tb = default_blend_half_width(first, second) if half_width is None else half_width
     if not (0.0 < tb <= 0.5 * shorter):
         raise ParameterError("half_width", half_width, f"a blend half-width tb in (0, {0.5 * shorter:g}] s (half the shorter beat)")
     t_transition = first.duration if transition is None else transition
-    return blended_targets(first, second, t, limits, 0.0, t_transition, tb)
+    return blended_targets(first, second, t, limits, 0.0, t_transition, tb, weight=BLEND_WEIGHTS[weight])
 
 
-def blended_targets(first: WingbeatParams, second: WingbeatParams, t, limits: JointLimits, start, transition, half_width) -> Targets:
+def blended_targets(
+    first: WingbeatParams, second: WingbeatParams, t, limits: JointLimits, start, transition, half_width, weight=blend_weight
+) -> Targets:
     """The blend of :func:`blend` in absolute times, unchecked: the simulator's step evaluates it (§4.3).
 
     ``first`` starts at ``start``, ``second`` at ``transition`` (``tT``);
     ``t``, ``start``, ``transition`` and ``half_width`` (``tb``) in seconds,
     numbers or CasADi symbols (the compiled step packs them into its
     parameter vector, :func:`workbench.simulate.beat_parameters`).
+    ``weight(t, t_s, t_e) -> (w, ẇ)``: :func:`blend_weight` unless a lesson asks for another.
     """
     a = targets(first, t - start, limits)
     b = targets(second, t - transition, limits)
-    w, dw = blend_weight(t, transition - half_width, transition + half_width)
+    w, dw = weight(t, transition - half_width, transition + half_width)
     if np.is_casadi(w) and w.numel() > 1:  # CasADi time runs down a column, DOFs down the rows
         import casadi
 

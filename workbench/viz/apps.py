@@ -94,6 +94,11 @@ __all__ = [
     "fast_mode",
     "fit_ylim",
     "make_app",
+    "MIN_SLIDER_TRACK_PX",
+    "MIN_TEXT_PT",
+    "display_points",
+    "small_texts",
+    "enlarge_small_texts",
     "set_slider_range",
     "set_span",
     "show_png",
@@ -103,6 +108,13 @@ __all__ = [
 
 #: Resolution of an app's figure unless it asks for another: low enough that a redraw stays well under 0.3 s.
 DEFAULT_DPI = 80
+#: CSS pixels per inch: the browser shows an app's PNG one image pixel per CSS pixel (the
+#: figures are narrower than JupyterLab's output area), and 1 CSS pt is 96/72 CSS px.
+CSS_DPI = 96
+#: Smallest text an app's figure may show, in points as the reader sees it (issue 14: 5-6 pt was unreadable).
+MIN_TEXT_PT = 9.0
+#: Shortest slider track, CSS px, that a mouse can drag with some precision (issue 14: 10 px was not).
+MIN_SLIDER_TRACK_PX = 200
 
 
 def fast_mode() -> bool:
@@ -118,6 +130,61 @@ def fast_mode() -> bool:
 
 
 # --- the figure ---------------------------------------------------------------------------
+
+
+def display_points(fig, fontsize) -> float:
+    """The size, in points on the reader's screen, of text of ``fontsize`` points in ``fig``.
+
+    An app's PNG is ``figsize * dpi`` pixels and is shown one image pixel per
+    CSS pixel, so a ``fontsize``-point text appears at ``fontsize * dpi / 96``
+    CSS points: a 7-point label at 72 dpi reads as 5.25 points.
+    """
+    return float(fontsize) * float(fig.dpi) / CSS_DPI
+
+
+def small_texts(fig, min_pt: float = MIN_TEXT_PT) -> list:
+    """``(text, points on screen)`` of every visible, non-empty text of ``fig`` below ``min_pt``.
+
+    Draws the figure first, so tick labels are the ones the reader sees.
+    """
+    import matplotlib.text
+
+    fig.canvas.draw()
+    found = []
+    for text in fig.findobj(matplotlib.text.Text):
+        if not (text.get_visible() and text.get_text().strip()):
+            continue
+        axes = text.axes
+        if axes is not None and not axes.get_visible():
+            continue
+        points = display_points(fig, text.get_fontsize())
+        if points < min_pt:
+            found.append((text.get_text(), round(points, 2)))
+    return found
+
+
+def enlarge_small_texts(fig, min_pt: float = MIN_TEXT_PT) -> None:
+    """Raise every text of ``fig`` smaller than ``min_pt`` on screen to ``min_pt`` (:func:`display_points`).
+
+    Tick labels through ``tick_params``, so the ticks an axis makes later keep
+    the size; the caller leaves room for the larger text (figure size, spacing).
+    """
+    import matplotlib.text
+
+    least = min_pt * CSS_DPI / float(fig.dpi)  # the fontsize that shows as min_pt
+    for ax in fig.axes:
+        for axis in ("x", "y", "z"):
+            if hasattr(ax, f"{axis}axis"):
+                labels = getattr(ax, f"get_{axis}ticklabels")()
+                size = labels[0].get_fontsize() if labels else matplotlib.rcParams[f"{'x' if axis == 'z' else axis}tick.labelsize"]
+                if isinstance(size, str) or size < least:
+                    ax.tick_params(axis=axis, labelsize=least)
+        legend = ax.get_legend()
+        if legend is not None and legend.get_title().get_text():
+            legend.get_title().set_fontsize(max(least, legend.get_title().get_fontsize()))
+    for text in fig.findobj(matplotlib.text.Text):
+        if text.get_fontsize() < least:
+            text.set_fontsize(least)
 
 
 def app_figure(figsize, dpi=DEFAULT_DPI):

@@ -19,7 +19,7 @@ import ipywidgets as widgets
 import numpy
 
 from workbench.errors import WorkbenchError
-from workbench.viz.apps import app_figure, bird_names, error_html, make_app, set_slider_range, slider
+from workbench.viz.apps import app_figure, bird_names, enlarge_small_texts, error_html, make_app, set_slider_range, slider
 from workbench.viz.bird_pose import TRUNK_ROTATIONS, bird_models, rest_angles, skeleton_pose
 from workbench.viz.bird_style import DOWNSTROKE_COLOR, UPSTROKE_COLOR, joint_kind
 from workbench.viz.feather_figures import BendingPanel, OverlapPanel, ScaleCurvePanel, SectionPanel, TwistBarsPanel
@@ -38,8 +38,9 @@ from workbench.viz.feather_states import (
 from workbench.viz.skeleton_figure import skeleton_layout, update_skeleton_panels
 from workbench.wingbeat import CONTROLLED_DOFS
 
-#: Figure resolution of the apps: low enough that a redraw stays near 0.1 s.
-APP_DPI = 72
+#: Figure resolution of the apps: 96 dpi shows a 9-point text as 9 points (issue 14: at 72 dpi the
+#: figures' 6-7 point labels read as 4.5-5 points); a redraw stays near 0.15 s.
+APP_DPI = 96
 
 
 def _degree_slider(description, value, lo, hi, step=1.0, width="375px"):
@@ -86,6 +87,7 @@ def explore_skeleton(bird="eagle"):
     fig = app_figure((12.0, 8.6), dpi=APP_DPI)
     panels = skeleton_layout(fig, models, "both", show_axes=True, show_values=False)
     title = fig.suptitle("", fontsize=11)
+    enlarge_small_texts(fig)
 
     controls = {}
     for i, dof in enumerate(CONTROLLED_DOFS):
@@ -193,17 +195,18 @@ def explore_feathers(bird="eagle"):
         ``.scene`` is the last :class:`FeatherScene` drawn.
     """
     models = bird_models(bird)
-    fig = app_figure((13.0, 8.6), dpi=APP_DPI)
-    grid = fig.add_gridspec(1, 2, width_ratios=[1.8, 1.1], left=0.05, right=0.99, bottom=0.07, top=0.93, wspace=0.16)
-    left = grid[0, 0].subgridspec(3, 1, height_ratios=[1.5, 0.75, 0.75], hspace=0.55)
-    right = grid[0, 1].subgridspec(2, 1, height_ratios=[1.0, 1.0], hspace=0.35)
-    bending = BendingPanel(fig.add_subplot(left[0]))
-    down = SectionPanel(fig.add_subplot(left[1]), DOWNSTROKE_COLOR, "downstroke")
-    up = SectionPanel(fig.add_subplot(left[2]), UPSTROKE_COLOR, "upstroke")
+    # Two rows instead of six panels side by side (issue 14): the bend and the two cuts on top, the
+    # twist, the overlap polygons and their scales below; every text at least 9 points on screen.
+    fig = app_figure((12.5, 11.0), dpi=APP_DPI)
+    grid = fig.add_gridspec(2, 1, height_ratios=[1.25, 1.0], left=0.07, right=0.98, bottom=0.06, top=0.93, hspace=0.3)
+    left = grid[0].subgridspec(2, 2, width_ratios=[1.35, 1.0], hspace=0.45, wspace=0.25)
+    right = grid[1].subgridspec(1, 3, width_ratios=[1.2, 1.1, 0.8], wspace=0.35)
+    bending = BendingPanel(fig.add_subplot(left[:, 0]))
+    down = SectionPanel(fig.add_subplot(left[0, 1]), DOWNSTROKE_COLOR, "downstroke")
+    up = SectionPanel(fig.add_subplot(left[1, 1]), UPSTROKE_COLOR, "upstroke")
     bars = TwistBarsPanel(fig.add_subplot(right[0]))
-    corner = right[1].subgridspec(1, 2, width_ratios=[2.2, 1.0], wspace=0.4)
-    overlap = OverlapPanel(fig.add_subplot(corner[0, 0]))
-    curve = ScaleCurvePanel(fig.add_subplot(corner[0, 1]))
+    overlap = OverlapPanel(fig.add_subplot(right[1]))
+    curve = ScaleCurvePanel(fig.add_subplot(right[2]))
     title = fig.suptitle("", fontsize=10)
     panels = {"bending": bending, "twist": bars, "down": down, "up": up, "overlap": overlap, "scales": curve}
     for p in (bending, down, up, overlap):  # their numbers go to the readout: text is the slowest thing to draw
@@ -234,6 +237,7 @@ def explore_feathers(bird="eagle"):
         overlap.set_bird(m)
         curve.set_curve(*overlap_scale_curve(m))
         title.set_text(f"the {m.bird.name} held still in a stream: air from below (downstroke) and from above (upstroke)")
+        enlarge_small_texts(fig)  # the panels' new texts and ticks too
         app.set_moving([a for p in panels.values() for a in p.moving])
         app.invalidate()  # the axes and the fixed curves changed with the bird or the feather
         state["feather"], state["models"] = feather, m
@@ -301,4 +305,5 @@ def _feather_readout(scene, bending, down, up, overlap):
         block("Figure 7 (unloaded feathers)", overlap.summary),
     ]
     cells = "".join(f"<td style='vertical-align:top;padding-right:18px'>{p}</td>" for p in parts)
-    return f"<table style='font-size:11px'><tr>{cells}</tr></table>"
+    # 13 CSS px = 9.75 pt: the readout is read beside the figure (issue 14: 11 px was too small).
+    return f"<table style='font-size:13px'><tr>{cells}</tr></table>"

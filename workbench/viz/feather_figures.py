@@ -65,7 +65,7 @@ class BendingPanel:
         self.length = L
         _fit_equal(self.ax, -0.04 * L, 1.08 * L, 0.4 * L)
         while len(self.labels) < 2 * segments:
-            t = self.ax.text(0, 0, "", fontsize=7, ha="center")
+            t = self.ax.text(0, 0, "", fontsize=9, ha="center")
             self.labels.append(t)
             self.moving.append(t)
         for t in self.labels[2 * segments:]:
@@ -212,7 +212,7 @@ class SectionPanel:
 
     def _texts(self, pool, n, **style):
         while len(pool) < n:
-            t = self.ax.text(0, 0, "", fontsize=7, ha="center", **style)
+            t = self.ax.text(0, 0, "", fontsize=9, ha="center", **style)
             pool.append(t)
             self.moving.append(t)
         for t in pool[n:]:

@@ -37,6 +37,7 @@ __all__ = [
     "flight_data",
     "plot_flight_path",
     "plot_flight_speed",
+    "beat_frequency_steps",
     "plot_objective_terms",
     "plot_annealing",
     "plot_flight_summary",
@@ -151,6 +152,26 @@ def plot_flight_path(run, axes=None):
     return fig
 
 
+def beat_frequency_steps(run) -> tuple:
+    """``(edges, frequencies)``: each beat's frequency ``1 / u_T`` held from its start to the next beat's (§6).
+
+    ``edges`` has one more entry than ``frequencies``: the last beat runs to
+    the end of the flight (or, if the saved states stop at its start, for its
+    own duration), so a step line drawn through them shows every beat, the
+    last one included (issue 14: ``step(starts, f, where="post")`` ended the
+    line at the last beat's start and left that beat out).
+    """
+    d = flight_data(run)
+    starts = numpy.asarray(d.beat_starts, dtype=float)
+    frequencies = 1.0 / numpy.asarray(d.beat_durations, dtype=float)
+    if not starts.size:
+        return numpy.zeros(1), numpy.zeros(0)
+    end = float(d.times[-1]) if len(d.times) else starts[-1]
+    if end <= starts[-1]:
+        end = starts[-1] + float(d.beat_durations[-1])
+    return numpy.append(starts, end), frequencies
+
+
 def plot_flight_speed(run, ax=None):
     """Trunk speed against the path's desired speed at the closest point, and the wingbeat frequency (§7)."""
     from workbench.path import FlightPath
@@ -176,7 +197,8 @@ def plot_flight_speed(run, ax=None):
     ax.grid(alpha=0.3)
     if d.beat_durations.size:
         twin = ax.twinx()
-        twin.step(d.beat_starts, 1.0 / d.beat_durations, where="post", color="tab:red", lw=1.0, label="wingbeat frequency")
+        edges, frequencies = beat_frequency_steps(d)
+        twin.stairs(frequencies, edges, color="tab:red", lw=1.0, baseline=None, label="wingbeat frequency")
         twin.axhline(d.pennycuick_hz, color="tab:red", ls=":", lw=1.0, label=f"Pennycuick 1996: {d.pennycuick_hz:.2f} Hz")
         twin.set_ylabel("frequency (Hz)", color="tab:red")
         twin.set_ylim(0, 2.0 * max(d.pennycuick_hz, float(numpy.max(1.0 / d.beat_durations))))
@@ -738,6 +760,7 @@ def plot_duration_sweep(problem, durations=None, ax=None):
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     ax.set_title(f"{problem.bird.name}, {problem.scenario.name}: E of the start beat at other durations", fontsize=10)
     ax.figure.durations, ax.figure.values = durations, values  # for the lesson and the tests
+    ax.figure.terms = {k: terms[:, j] for j, k in enumerate(TERMS)}  # the weighted terms, per duration
     return ax.figure
 
 

@@ -37,7 +37,9 @@ from workbench.errors import WorkbenchError
 from workbench.viz.apps import (  # noqa: F401 -- WidgetAppBox and content_artists stay importable from here
     WidgetAppBox,
     app_figure,
+    MIN_SLIDER_TRACK_PX,
     content_artists,
+    enlarge_small_texts,
     error_html,
     fit_ylim,
     make_app,
@@ -405,7 +407,7 @@ class BlendJumps(NamedTuple):
     blended_qdot: numpy.ndarray
 
 
-def blend_jumps(first, second, limits=wb.DEFAULT_LIMITS, half_width=None, eps=1e-9) -> BlendJumps:
+def blend_jumps(first, second, limits=wb.DEFAULT_LIMITS, half_width=None, eps=1e-9, weight="quintic") -> BlendJumps:
     """Measure the C0/C1 jumps of the PD targets at a transition, with and without blending (§4.3).
 
     Parameters
@@ -417,6 +419,9 @@ def blend_jumps(first, second, limits=wb.DEFAULT_LIMITS, half_width=None, eps=1e
         ``tb`` (s); default as :func:`workbench.wingbeat.blend`.
     eps : float
         Half the gap (s) across which a jump is measured.
+    weight : str
+        The blend weight, a name of :data:`workbench.wingbeat.BLEND_WEIGHTS`
+        (``"linear"``: q̇* jumps at ``ts`` and ``te``).
 
     Raises
     ------
@@ -429,7 +434,7 @@ def blend_jumps(first, second, limits=wb.DEFAULT_LIMITS, half_width=None, eps=1e
     start_of_second = wb.targets(second, 0.0, limits)
     knots = numpy.array([t_transition - tb, t_transition, t_transition + tb])
     t = numpy.ravel(numpy.column_stack([knots - eps, knots + eps]))
-    blended = wb.blend(first, second, t, limits, half_width=tb)
+    blended = wb.blend(first, second, t, limits, half_width=tb, weight=weight)
     return BlendJumps(
         numpy.abs(start_of_second.q - end_of_first.q),
         numpy.abs(start_of_second.qdot - end_of_first.qdot),
@@ -465,8 +470,8 @@ class BlendPanel:
         ax_qdot.set_xlabel("time since the start of beat A (s)")
         ax_q.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=8, frameon=False)
 
-    def update(self, first, second, limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left", half_width=None):
-        """Recompute for beats ``first`` (A) then ``second`` (B); raises ParameterError on a bad ``half_width``."""
+    def update(self, first, second, limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left", half_width=None, weight="quintic"):
+        """Recompute for beats ``first`` (A) then ``second`` (B); raises ParameterError on a bad ``half_width`` or ``weight``."""
         joint_of(dof)  # a clear error for an unknown name
         row = wb.CONTROLLED_DOFS.index(dof)
         tb = _half_width(first, second, half_width)
@@ -475,7 +480,7 @@ class BlendPanel:
         end = first.duration + second.duration
         # The grid contains the knots so that each piece ends exactly on its mark.
         t = numpy.union1d(numpy.linspace(0.0, end, self.n), [ts, t_transition, te])
-        blended = wb.blend(first, second, t, limits, half_width=tb)  # validates tb first
+        blended = wb.blend(first, second, t, limits, half_width=tb, weight=weight)  # validates tb and weight first
         a = wb.targets(first, t, limits)
         b = wb.targets(second, t - t_transition, limits)
         pieces = {
@@ -499,11 +504,11 @@ class BlendPanel:
             steady_ylim(ax, ax.get_ylim(), *shown) if self.steady else fit_ylim(ax, *shown)
         for text, x in zip(self.mark_texts, (ts, t_transition, te)):
             text.set_x(x)
-        self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s", fontsize=10, pad=16)
+        self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s, {weight} weight", fontsize=10, pad=16)
         return blended
 
 
-def plot_blend(first=None, second=None, limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left", half_width=None, axes=None):
+def plot_blend(first=None, second=None, limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left", half_width=None, axes=None, weight="quintic"):
     """Figure 6: blending the PD targets of two consecutive beats (§4.3).
 
     Each beat's q* is drawn solid over its own beat and dotted where it is
@@ -523,6 +528,9 @@ def plot_blend(first=None, second=None, limits=wb.DEFAULT_LIMITS, dof="shoulder_
         ``tb`` (s); default as :func:`workbench.wingbeat.blend`.
     axes : pair of Axes, optional
         ``(ax_q, ax_qdot)`` to draw into.
+    weight : str
+        ``"quintic"`` (the workbench's C2 blend) or ``"linear"`` (w = x), see
+        :data:`workbench.wingbeat.BLEND_WEIGHTS`.
 
     Returns
     -------
@@ -539,7 +547,7 @@ def plot_blend(first=None, second=None, limits=wb.DEFAULT_LIMITS, dof="shoulder_
     second = _default_second_beat() if second is None else second
     if axes is None:
         _, axes = _new_axes(2, figsize=(8.5, 6.0), sharex=True)
-    BlendPanel(axes[0], axes[1]).update(first, second, limits, dof, half_width)
+    BlendPanel(axes[0], axes[1]).update(first, second, limits, dof, half_width, weight)
     return axes[0].figure
 
 
@@ -739,25 +747,27 @@ def explore_phase_transform(params=None, limits=wb.DEFAULT_LIMITS):
     """
     # The default beat with a moving tail, so that every g1 DOF shows the timing.
     params = wb.WingbeatParams(tail_bend=wb.Stroke(0.35, 0.65)) if params is None else params
-    fig = app_figure((15.0, 6.2), dpi=APP_DPI)
-    outer = fig.add_gridspec(1, 2, width_ratios=[1.0, 2.9], left=0.045, right=0.99, bottom=0.1, top=0.9, wspace=0.12)
+    fig = app_figure((15.0, 8.2), dpi=APP_DPI)
+    outer = fig.add_gridspec(1, 2, width_ratios=[1.0, 2.6], left=0.05, right=0.99, bottom=0.08, top=0.93, wspace=0.13)
     phase = PhasePanel(fig.add_subplot(outer[0, 0]), 2, colors=[G1_COLOR, G2_COLOR])
-    cells = outer[0, 1].subgridspec(3, 6, wspace=0.45, hspace=0.6)
+    cells = outer[0, 1].subgridspec(3, 6, wspace=0.5, hspace=0.55)
     t = numpy.linspace(0.0, params.duration, 241)
     reference_q = numpy.degrees(wb.targets(params.replace(alpha=0.5, beta=0.5), t, limits).q)
     small = []
     for i, dof in enumerate(wb.CONTROLLED_DOFS):
         row, col = divmod(i, 6)  # left wing, right wing, tail
         small.append(_small_multiple(fig.add_subplot(cells[row, col]), dof, t / params.duration, reference_q[i], limits, bottom=row == 2 or col >= 3))
-    labels = [r"$u_\alpha$: g1 DOFs (dihedral, tail bend)", r"$u_\beta$: g2 DOFs (sweep, twists, spread)"]
+    labels = [r"$u_\alpha$: g1 DOFs", r"$u_\beta$: g2 DOFs"]
     notes_ax = fig.add_subplot(cells[2, 3:])
     notes_ax.axis("off")
-    notes = notes_ax.text(0.02, 0.98, "", va="top", fontsize=9, transform=notes_ax.transAxes)
-    fig.text(0.62, 0.015, "time over the beat $t / u_T$ (a beat starts at mid-upstroke); $q^*$ in degrees, axis range = joint limits", ha="center", fontsize=9)
+    notes = notes_ax.text(0.02, 0.98, "", va="top", fontsize=11, transform=notes_ax.transAxes)
+    fig.text(0.64, 0.012, "time over the beat $t / u_T$ (a beat starts at mid-upstroke); $q^*$ in degrees, axis range = joint limits", ha="center")
+    phase.update([params.alpha, params.beta], labels)  # its legend, before the text sizes are checked
+    enlarge_small_texts(fig)  # ticks and labels readable at the app's size (issue 14: 6 pt was not)
 
     controls = {
-        "u_alpha": slider("u_α (g1: dihedral, tail bend)", params.alpha, *wb.DOWNSTROKE_FRACTION_RANGE),
-        "u_beta": slider("u_β (g2: sweep, twists, spread)", params.beta, *wb.DOWNSTROKE_FRACTION_RANGE),
+        "u_alpha": _wide_slider("u_α (g1: dihedral, tail bend)", params.alpha, *wb.DOWNSTROKE_FRACTION_RANGE),
+        "u_beta": _wide_slider("u_β (g2: sweep, twists, spread)", params.beta, *wb.DOWNSTROKE_FRACTION_RANGE),
     }
 
     def update(app):
@@ -791,6 +801,30 @@ def explore_phase_transform(params=None, limits=wb.DEFAULT_LIMITS):
     return make_app(fig, controls, update, rows, moving=moving)
 
 
+#: CSS width of a long slider label's box, px.
+WIDE_LABEL_PX = 230
+#: What a slider spends besides its label and track: the readout (64 px in ipywidgets 8) and margins, px.
+SLIDER_CHROME_PX = 100
+#: CSS width of a slider with a long label: label, a track of at least MIN_SLIDER_TRACK_PX with room to spare, readout.
+WIDE_SLIDER_PX = WIDE_LABEL_PX + MIN_SLIDER_TRACK_PX + SLIDER_CHROME_PX + 40
+
+
+def _wide_slider(description, value, lo, hi):
+    """A slider whose long label has a box of its own, so the track keeps its length (issue 14).
+
+    With the label's width left to fit its text, a long label took the
+    slider's whole 300 px and left a track of about 10 px; here the track
+    gets the rest of :data:`WIDE_SLIDER_PX`: at least ``MIN_SLIDER_TRACK_PX``.
+    """
+    return slider(description, value, lo, hi, width=f"{WIDE_SLIDER_PX}px", label_width=f"{WIDE_LABEL_PX}px")
+
+
+def _small_label(dof: str) -> str:
+    """A small multiple's title: ``"shoulder_dihedral_left"`` -> ``"sh. dihedral L"``."""
+    name = dof.replace("shoulder_", "sh. ").replace("_left", " L").replace("_right", " R")
+    return name.replace("_", " ")
+
+
 def _small_multiple(ax, dof, x, reference, limits, bottom):
     """One DOF's panel of :func:`explore_phase_transform`: ``(dof, span, reference line, line)``.
 
@@ -807,8 +841,9 @@ def _small_multiple(ax, dof, x, reference, limits, bottom):
     ax.set_xlim(0.0, 1.0)
     ax.set_yticks([lo, hi])
     ax.set_xticks([0.0, 0.5, 1.0])
-    ax.tick_params(labelsize=7, length=2, pad=1, labelbottom=bottom)
-    ax.set_title(dof_label(dof), fontsize=7.5, pad=2)
+    ax.set_xticklabels(["0", "½", "1"])
+    ax.tick_params(length=2, pad=1, labelbottom=bottom)
+    ax.set_title(_small_label(dof), pad=2)
     return dof, span, reference_line, line
 
 
@@ -833,7 +868,8 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
     -------
     WidgetAppBox
         ``.controls``: ``A_dihedral_down``, ``A_dihedral_up``, ``A_duration``,
-        ``A_alpha``, the same for ``B``, ``tb``, ``dof``.
+        ``A_alpha``, the same for ``B``, ``tb``, ``dof``, ``weight`` (``"quintic"``
+        or ``"linear"``: the blend weight, :data:`workbench.wingbeat.BLEND_WEIGHTS`).
     """
     fig = app_figure((11.5, 6.2), dpi=APP_DPI)
     ax_q = fig.add_subplot(2, 1, 1)
@@ -855,6 +891,11 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
         columns.append(widgets.VBox([widgets.HTML(f"<b>beat {name}</b>"), *own.values()]))
     controls["tb"] = slider("t_b (s)", 0.06, 0.005, 0.3, step=0.005, fmt=".3f")
     controls["dof"] = widgets.Dropdown(options=[(dof_label(d), d) for d in wb.CONTROLLED_DOFS], value=dof, description="DOF")
+    controls["weight"] = widgets.ToggleButtons(
+        options=[("quintic (C2)", "quintic"), ("linear w = x", "linear")], value="quintic", description="weight",
+        tooltips=["w = 6x⁵ − 15x⁴ + 10x³: the workbench's blend", "w = x: q* continuous, q̇* jumps at t_s and t_e"],
+        style={"button_width": "110px"},
+    )
 
     def beat(name):
         value = lambda key: controls[f"{name}_{key}"].value  # noqa: E731
@@ -863,16 +904,16 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
 
     def update(app):
         first, second = beat("A"), beat("B")
-        tb, dof_name = controls["tb"].value, controls["dof"].value
-        panel.update(first, second, limits, dof_name, tb)
-        app.readout.value = _jumps_html(blend_jumps(first, second, limits, tb), dof_name)
+        tb, dof_name, weight = controls["tb"].value, controls["dof"].value, controls["weight"].value
+        panel.update(first, second, limits, dof_name, tb, weight)
+        app.readout.value = _jumps_html(blend_jumps(first, second, limits, tb, weight=weight), dof_name, weight)
 
-    blend_column = widgets.VBox([widgets.HTML("<b>blend</b>"), controls["tb"], controls["dof"]])
+    blend_column = widgets.VBox([widgets.HTML("<b>blend</b>"), controls["tb"], controls["dof"], controls["weight"]])
     # The curves, spans, marks and legends are redrawn over the cached axes (blitting, WidgetAppBox).
     return make_app(fig, controls, update, [widgets.HBox([*columns, blend_column])], moving=content_artists(fig))
 
 
-def _jumps_html(jumps: BlendJumps, dof: str) -> str:
+def _jumps_html(jumps: BlendJumps, dof: str, weight: str = "quintic") -> str:
     i = wb.CONTROLLED_DOFS.index(dof)
     deg = math.degrees
     return (
@@ -885,5 +926,10 @@ def _jumps_html(jumps: BlendJumps, dof: str) -> str:
         f"<tr><td>all 15 DOFs, blended (largest)</td>"
         f"<td>{deg(jumps.blended_q.max()):.2g}</td><td>{deg(jumps.blended_qdot.max()):.2g}</td></tr>"
         "</table><small>Blended jumps are measured across ±1 ns: of the order of 1 ns times the next "
-        "derivative, i.e. no jump: q* and q̇* are continuous (q* is C1).</small>"
+        + (
+            "derivative, i.e. no jump: q* and q̇* are continuous (q* is C1).</small>"
+            if weight == "quintic"
+            else "derivative for q*, which stays continuous; q̇* jumps by ẇ (q*<sub>B</sub> − q*<sub>A</sub>) at t<sub>s</sub> "
+            "and t<sub>e</sub>, where the ramp's slope 1/(2 t<sub>b</sub>) starts and stops (linear weight: q* only C0).</small>"
+        )
     )
