@@ -1,0 +1,309 @@
+"""Every number the teacher's guide quotes, computed by the workbench (teachers/answers.md says which section).
+
+Run from the repository's root, all sections or some:
+
+    python teachers/guide_numbers.py            # all (about 3 minutes on 2 cores; most of it is annealing)
+    python teachers/guide_numbers.py L05 L09    # the numbers of lessons 05 and 09
+
+Each line names what it measured. The simulations use the compiled fast path
+of the lessons (``viz.flight.flight_simulator``), the first cruise beat is
+the one lessons 08, 09 and 11 use (``viz.synthesis.beat_problem``), and the
+annealing runs are seeded: the same numbers come out every time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import pathlib
+import re
+import sys
+import tempfile
+
+import numpy as np
+
+REPO = pathlib.Path(__file__).resolve().parents[1]
+LESSONS = REPO / "lessons"
+sys.path.insert(0, str(REPO))  # this checkout's workbench, not an installed copy
+
+
+def _sim(bird="eagle"):
+    from workbench.viz import flight
+
+    return flight.flight_simulator(bird)
+
+
+def _problem(settings=None):
+    from workbench.viz import synthesis as vs
+
+    return vs.beat_problem(_sim("eagle"), "eagle-cruise", settings)
+
+
+def lesson_01():
+    from workbench import wingbeat as wb
+    from workbench.birds import load_bird
+    from workbench.viz.bird import bird_models, stream_pose
+
+    beat = load_bird("eagle").default_wingbeat()
+    ud, uu = beat.left.spread.down, beat.left.spread.up
+    phi = np.linspace(0.0, math.pi, 4001)
+    print(f"eagle default spread u5: down {ud}, up {uu}")
+    print(f"mean spread over the downstroke: g2 {np.mean(wb.g2(ud, uu, phi[:-1])):.3f}, g1 {np.mean(wb.g1(ud, uu, phi)):.3f}")
+    _, _, model = bird_models("eagle")
+    for spread in (1.0, 0.95, 0.75, 0.5, 0.0):
+        g = model.geometry(stream_pose("eagle", spread), 0.5, model.initial_state())
+        a_p, a_s = g.areas["primaries_left"], g.areas["secondaries_left"]
+        print(f"wing spread {spread:.2f}: a_p + a_s = {a_p + a_s:.4f} m² per wing (a_p {a_p:.4f}, a_s {a_s:.4f})")
+
+
+def lesson_02():
+    from workbench import wingbeat as wb
+
+    for u in (0.2, 0.5, 0.8):
+        peak = wb.phase_transform_derivative(np.linspace(0.0, 2 * math.pi, 20001), u).max()
+        p = wb.WingbeatParams(alpha=u, beta=u)
+        t = np.linspace(0.0, p.duration, 20001)
+        _, qdot = wb.targets(p, t).of("shoulder_dihedral_left")
+        print(f"u = {u}: largest h' = {peak:.3f}; peak |q̇*| of the dihedral (default beat) {np.degrees(np.abs(qdot).max()):.0f} deg/s")
+    print(f"formula 1 + 3/4 (1 - 2u)/u at u = 0.1: {1 + 0.75 * 0.8 / 0.1:.2f}; DOWNSTROKE_FRACTION_RANGE = {wb.DOWNSTROKE_FRACTION_RANGE}")
+    sk = _sim("eagle").skeleton
+    for m in sk.pd_modes():
+        if m.dof == "shoulder_dihedral_left":
+            print(f"eagle shoulder dihedral PD: k1 {m.k1}, k2 {m.k2}, natural frequency {m.omega:.0f} rad/s, damping ratio {m.zeta:.2f}")
+
+
+def lesson_03():
+    import dataclasses as dc
+
+    from workbench import wingbeat as wb
+    from workbench.viz.wingbeat import blend_jumps
+
+    first = wb.WingbeatParams()
+    second = wb.WingbeatParams.symmetric(dc.replace(wb.DEFAULT_WING, dihedral=wb.Stroke(0.1, 1.0)), duration=0.28, alpha=0.6, beta=0.6)
+    i = wb.CONTROLLED_DOFS.index("shoulder_dihedral_left")
+    for weight in ("quintic", "linear"):
+        for tb in (0.07, 0.14):
+            j = blend_jumps(first, second, wb.DEFAULT_LIMITS, half_width=tb, weight=weight)
+            print(f"lesson 03's beats, {weight} weight, t_b = {tb}: dihedral q̇* jump {math.degrees(j.blended_qdot[i]):.3g} deg/s "
+                  f"(unblended: {math.degrees(j.unblended_qdot[i]):.0f} deg/s)")
+    sk = _sim("eagle").skeleton
+    k2 = sk.k2[i]
+    print(f"eagle shoulder dihedral k2 = {k2} N m s/rad: a 113 deg/s step of q̇* is a torque step of {k2 * math.radians(113.36):.2f} N m")
+    print(f"BLEND_FRACTION (t_b / previous beat) = {wb.BLEND_FRACTION}; the largest allowed: 0.5 of the shorter beat")
+
+
+def lesson_04():
+    from workbench import aero
+    from workbench.birds import load_bird
+
+    eagle = load_bird("eagle")
+    for deg in (45, 60, 80, 89, 90):
+        print(f"eagle c_l({deg}°) = {float(eagle.lift(math.radians(deg))):.3f}, c_d = {float(eagle.drag(math.radians(deg))):.3f}")
+    for deg in (89.0, 89.9, 90.0):
+        a = math.radians(deg)
+        v = np.array([-12.0 * math.cos(a), 0.0, -12.0 * math.sin(a)])  # 12 m/s, from below at deg
+        n = np.array([0.0, 0.0, 1.0])
+        lift, drag = aero.segment_forces(v, n, 0.005, 1.0, aero.AIR_DENSITY, eagle.lift, eagle.drag)
+        print(f"a 5 cm x 10 cm segment at 12 m/s, |θ| = {deg}°: |lift| {np.linalg.norm(lift):.3f} N, |drag| {np.linalg.norm(drag):.3f} N")
+
+
+def lesson_05():
+    from workbench import wingbeat as wb
+
+    sim = _sim("eagle")
+    for m in sim.skeleton.pd_modes():
+        if m.dof.endswith("_left") or m.dof.startswith("tail"):
+            print(f"PD mode {m.dof:22s} inertia {m.inertia:.2e} kg m², omega {m.omega:5.0f} rad/s, omega*dt {m.omega_dt:.2f}")
+    print(f"time step {sim.bird.time_step} s; tail spread lag time constant k2/k1 = 2 / 20 = 0.1 s (bird file)")
+    beat = sim.bird.default_wingbeat()
+    lo, hi = sim.bird.limits.shoulder_dihedral
+    du = math.radians(10.0) / (hi - lo)
+    left = dataclasses.replace(beat.left, dihedral=wb.Stroke(beat.left.dihedral.down + du, beat.left.dihedral.up + du))
+    for name, b in (("symmetric default beat", beat), ("left dihedral +10°", beat.replace(left=left))):
+        held = sim.tethered_beat(b)
+        m, f = held.moment.mean(axis=0), held.force.mean(axis=0)
+        print(f"held level at cruise, {name}: mean moment (x roll, y pitch, z yaw) {np.round(m, 3)} N m, mean side force {f[1]:+.2f} N")
+
+
+def lesson_06():
+    from workbench.viz import bird as vb
+    from workbench.viz.bird import bird_models, feather_steady_state
+
+    src = (REPO / "birds" / "eagle.toml").read_text()
+    copy = re.sub(r"outer_vane_fraction = \{ value = 0.2,", "outer_vane_fraction = { value = 0.35,", src)
+    assert copy != src, "eagle.toml's outer_vane_fraction line changed: update this script"
+    path = pathlib.Path(tempfile.mkdtemp()) / "eagle-ahead.toml"
+    path.write_text(copy)
+    for bird in ("eagle", str(path)):
+        m = bird_models(bird)
+        names = m.feathers.state_names
+        label = "eagle" if bird == "eagle" else "eagle, outer_vane_fraction 0.35"
+        for stroke, angle in (("downstroke", 20.0), ("upstroke", -20.0)):
+            s = feather_steady_state(bird, angle_deg=angle)
+            twist = math.degrees(s.state[names.index("primary_7_left.twist")])
+            bend = math.degrees(sum(s.state[names.index(f"primary_7_left.bend_{j + 1}")] for j in range(m.feathers.segments)))
+            print(f"{label}, {stroke} at 20°: primary 7 twist {twist:+.2f}°, total bend {bend:+.2f}°")
+    app = vb.explore_feathers("eagle")
+    for angle in (10.0, 20.0, 40.0):
+        app.controls["angle"].value = angle
+        down, up = (app.panels[k].summary.splitlines()[0] for k in ("down", "up"))
+        print(f"stream angle {angle:.0f}°: downstroke {down}; upstroke {up}")
+    print(f"bend time constant c/k0 = 0.01 s (bird file); default beat {1000 * app.models.bird.default_wingbeat().duration:.0f} ms")
+
+
+def lesson_07():
+    from workbench import wingbeat as wb
+    from workbench.viz import flight
+
+    def run(sim, beat):
+        trajectory = sim.simulate(beat, flight.start_on_pattern(sim, beat))
+        forces = flight.flight_forces(sim, trajectory)
+        targets = flight.pd_targets(trajectory, beat, sim.bird.limits)
+        error = np.degrees(np.abs(trajectory.joint_angles.T - targets.q)).max(axis=1)
+        return trajectory, forces, dict(zip(wb.CONTROLLED_DOFS, error))
+
+    for bird in ("eagle", "raven", "sparrow"):
+        sim = _sim(bird)
+        b = sim.bird
+        trajectory, forces, error = run(sim, b.default_wingbeat())
+        worst = max((e, d) for d, e in error.items())
+        print(f"{bird}: mass {sim.skeleton.total_mass:g} kg, wing area {b.reference.wing_area} m², span {b.reference.span} m, cruise {b.reference.cruise_speed} m/s, "
+              f"f_ref {b.reference.wingbeat_frequency} Hz; default beat lift/weight {forces.lift_to_weight:+.2f}; largest tracking error {worst[0]:.1f}° ({worst[1]})")
+        if bird != "eagle":
+            continue
+        beat = b.default_wingbeat()
+        for alpha in (0.4, 0.6):
+            _, f, _ = run(sim, beat.replace(alpha=alpha, beta=alpha))
+            print(f"eagle, u_alpha = u_beta = {alpha}: lift/weight {f.lift_to_weight:+.2f}, mean drag {f.mean_drag:+.2f} N")
+        for u5u in (0.55, 0.3):
+            wing = dataclasses.replace(beat.left, spread=wb.Stroke(beat.left.spread.down, u5u))
+            _, f, e = run(sim, beat.replace(left=wing, right=wing))
+            print(f"eagle, u5_u = {u5u}: lift/weight {f.lift_to_weight:+.2f}; tracking errors (deg) "
+                  + ", ".join(f"{d.removesuffix('_left')} {v:.1f}" for d, v in e.items() if d.endswith("_left")))
+        for m in sim.skeleton.pd_modes():
+            if m.dof in ("forearm_twist_left", "shoulder_dihedral_left", "elbow_bend_left"):
+                print(f"{m.dof}: k1 {m.k1} N m/rad, inertia {m.inertia:.2e} kg m²")
+        from workbench.viz.bird import stream_pose
+
+        for spread in (1.0, 0.0):
+            modes = {m.dof: m for m in sim.skeleton.pd_modes(stream_pose("eagle", spread))}
+            print(f"wing spread {spread}: shoulder dihedral inertia {modes['shoulder_dihedral_left'].inertia:.2e} kg m², "
+                  f"sweep {modes['shoulder_sweep_left'].inertia:.2e} kg m²")
+        print(f"feather states: eagle {sim.feathers.n_states}, sparrow {_sim('sparrow').feathers.n_states}")
+        src = (REPO / "birds" / "eagle.toml").read_text()
+        stiff = re.sub(r"(\[skeleton\.gains\.forearm_twist\]\nk1_N_m_per_rad = \{ value = )76\.6", r"\g<1>153.2", src)
+        assert stiff != src, "eagle.toml's forearm twist gain changed: update this script"
+        path = pathlib.Path(tempfile.mkdtemp()) / "eagle-stiff-forearm.toml"
+        path.write_text(stiff)
+        stiff_sim = flight.flight_simulator(str(path))
+        _, f, e = run(stiff_sim, stiff_sim.bird.default_wingbeat())
+        print(f"forearm twist k1 doubled to 153.2: its largest tracking error {e['forearm_twist_left']:.1f}° (was {error['forearm_twist_left']:.1f}°), "
+              f"lift/weight {f.lift_to_weight:+.2f}")
+
+
+def lesson_08():
+    from workbench.birds import load_bird
+    from workbench.viz import synthesis as vs
+
+    problem = _problem()
+    ev = problem.evaluate(problem.x_start)
+    print("weighted terms of the start beat:", {k: round(float(v), 2) for k, v in ev.weighted.items()}, f"E = {float(ev.total):.1f}")
+    for b in ("eagle", "sparrow"):
+        bird = load_bird(b)
+        r = bird.reference
+        print(f"{b}: w_p {bird.weights.w_p:g}, w_v {bird.weights.w_v:g}; span {r.span} m, cruise {r.cruise_speed} m/s, beat {1000 / r.wingbeat_frequency:.0f} ms")
+    for u in (0.55, 0.3, 0.1):
+        e = problem.evaluate(problem.vector(u5_u=u))
+        print(f"u5_u = {u}: E_u {e.terms.E_u:.3g}, E_f {e.terms.E_f:.3g} (unweighted), E {float(e.total):.4g}")
+    for T in (0.345, 0.2, 0.15):
+        e = problem.evaluate(problem.vector(clip=False, uT=T))
+        print(f"u_T = {T} s: weighted", {k: round(float(v), 1) for k, v in e.weighted.items()})
+    trajectory = problem.simulate(problem.x_start)
+    integrands = vs.objective_integrands(trajectory, [problem.beat(problem.x_start)], [0.0], ev.start_angle)
+    print(f"rotation budget {integrands.rotation_budget:.3f} rad, Δψ {ev.start_angle:.3f} rad, E_w {ev.terms.E_w:.3f}")
+
+
+def lesson_09():
+    from workbench import anneal
+    from workbench.synthesis import SynthesisSettings
+
+    problem = _problem()
+    names = problem.names
+    E0, _ = problem.objective(problem.x_start)
+    for scale in (0.1, 0.001, 0.00001):
+        r = anneal.anneal(problem.objective, problem.x_start, problem.lower, problem.upper, iterations=300, seed=0, temperature_scale=scale)
+        print(f"T0 = {scale:g} E(start), 300 iterations, seed 0: best E {r.value:.4g}, {r.history.acceptance_rate:.0%} accepted")
+    runs = {}
+    for seed in (0, 1):
+        r = runs[seed] = anneal.anneal(problem.objective, problem.x_start, problem.lower, problem.upper, iterations=1000, seed=seed)
+        accepted = np.asarray(r.history.accepted, bool)
+        moves = np.bincount(np.asarray(r.history.indices)[accepted], minlength=len(names))
+        top = sorted(((int(c), n) for n, c in zip(names, moves)), reverse=True)[:4]
+        print(f"seed {seed}, 1000 iterations: E {r.value_start:.4g} -> {r.value:.4g}, {r.history.acceptance_rate:.0%} accepted "
+              f"({accepted[-200:].mean():.0%} of the last 200), u_T {1000 * r.x[names.index('uT')]:.0f} ms; most accepted moves {top}")
+        weighted = problem.evaluate(r.x).weighted
+        print(f"   its weighted terms {({k: round(float(v), 2) for k, v in weighted.items()})}; u5_u {r.x[names.index('u5_u')]:.2f}")
+    T_end = anneal.temperature(999, anneal.TEMPERATURE_SCALE * E0)
+    print(f"T at iteration 999 = {T_end:.3f} = {0.9 ** 9:.3f} T0; against the best E of seed 0 ({runs[0].value:.3g}): T / E = {T_end / runs[0].value:.2f}")
+    spread = np.abs(runs[0].x - runs[1].x) / (problem.upper - problem.lower)
+    print(f"seeds 0 and 1: parameters differ by a median {np.median(spread):.2f} and up to {spread.max():.2f} of their range "
+          f"({', '.join(names[i] for i in np.argsort(spread)[-3:])})")
+    f = problem.bird.reference.wingbeat_frequency
+    wide = _problem(SynthesisSettings(duration_range=(0.02 * f, 2.0 * f)))  # Table 1's whole range, 20 ms to 2 s
+    r = anneal.anneal(wide.objective, wide.x_start, wide.lower, wide.upper, iterations=1000, seed=0)
+    print(f"u_T free in [20, 2000] ms, seed 0: E {r.value_start:.4g} -> {r.value:.4g} at u_T = {1000 * r.x[wide.names.index('uT')]:.0f} ms")
+
+
+def lesson_10():
+    from workbench.viz import synthesis as vs
+
+    flights = vs.load_flights(LESSONS / "data" / "flights")
+    for name, (arrays, s) in flights.items():
+        d = vs.flight_data((arrays, s))
+        lo, hi = s["settings"]["duration_range"]
+        period = 1.0 / s["reference"]["wingbeat_frequency_hz"]
+        at_low = int(np.sum(np.isclose(d.beat_durations, lo * period, rtol=1e-3)))
+        v = d.beat_values
+        j = int(np.argmax(v[1:] / v[:-1])) + 1 if len(v) > 1 else 0
+        print(f"{name}: {s['status']}, {s['beats']} beats, {s['flight_time_s']:.2f} s flown in {s['wall_time_s']:.0f} s "
+              f"({s['wall_time_s'] / s['beats']:.1f} s per beat, {s['wall_time_s'] / s['flight_time_s']:.0f} s per second flown); "
+              f"final/max deviation {s['final_deviation_m']:.2f}/{s['max_deviation_m']:.2f} m, final speed error {s['final_speed_error_m_per_s']:+.2f} m/s; "
+              f"{at_low} of {len(d.beat_durations)} beats at the lower u_T bound; largest E rise: beat {j - 1} ({v[j - 1]:.3g}) -> beat {j} ({v[j]:.3g})")
+
+
+def lesson_11():
+    from workbench.viz import optimize as vo
+
+    shipped = vo.load_runs(LESSONS / "data" / "optimizers" / "eagle-cruise-first-beat.json")
+    target = shipped.results["anneal"].value
+    for name, r in shipped.results.items():
+        h = r.history
+        reached = np.nonzero(np.asarray(h.best) <= target)[0]
+        when = f"first at or below annealing's final E after {h.wall_times[reached[0]]:.1f} s (evaluation {reached[0] + 1})" if reached.size else "never at annealing's final E"
+        print(f"{name}: exact E {r.value:.4g}, own E down to {h.best[-1]:.4g}; {len(h)} evaluations ({r.gradient_evaluations} with gradient) "
+              f"in {h.wall_times[-1]:.1f} s + setup {shipped.setup_seconds[name]:.1f} s; {when}")
+    trim = vo.load_trim(LESSONS / "data" / "optimizers" / "eagle-trim.npz")
+    s = trim.summary
+    print(f"trim beat: {s['frequency_hz']:.2f} Hz (Pennycuick {s['pennycuick_1996_hz']:.2f}), IPOPT {s['iterations']} iterations, "
+          f"E {s['E']:.0f} of which w_f E_f {100 * s['E_f']:.0f}, tethered lift/weight {s['tethered_lift_to_weight']:.2f}")
+    for label, trajectory in trim.trajectories.items():
+        pitch = np.degrees(trajectory.euler[:, 1])
+        vz = trajectory.velocity[:, 2]
+        print(f"{label}: trunk pitch {pitch.min():+.1f}° to {pitch.max():+.1f}°, vertical velocity {vz.min():+.2f} to {vz.max():+.2f} m/s")
+
+
+SECTIONS = {f"L{n:02d}": f for n, f in enumerate(
+    (lesson_01, lesson_02, lesson_03, lesson_04, lesson_05, lesson_06, lesson_07, lesson_08, lesson_09, lesson_10, lesson_11), start=1)}
+
+
+def main(argv):
+    unknown = [a for a in argv if a not in SECTIONS]
+    if unknown:
+        raise SystemExit(f"unknown section(s) {unknown}; choose from {', '.join(SECTIONS)}")
+    for key in argv or SECTIONS:
+        print(f"== {key}")
+        SECTIONS[key]()
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
