@@ -7,6 +7,7 @@ are graded by their own tests and skipped here.
 
 from __future__ import annotations
 
+import datetime
 import os
 import pathlib
 import re
@@ -20,6 +21,8 @@ LESSONS = pathlib.Path(__file__).resolve().parent.parent / "lessons"
 ASSIGNMENTS = LESSONS / "assignments"
 WIDGET_VIEW = "application/vnd.jupyter.widget-view+json"
 CELL_TIMEOUT_S = 120
+#: A predict-then-verify cell (tagged "verify") answers a prediction at once: within this many seconds in fast mode.
+VERIFY_CELL_BUDGET_S = 1.0
 ANSI_COLOUR = re.compile(r"\x1b\[[0-9;]*m")
 
 
@@ -100,3 +103,19 @@ def test_lesson_runs_and_shows_a_widget(path):
         if WIDGET_VIEW in output.get("data", {})
     ]
     assert views, f"{path.name}: no cell displayed a widget ({WIDGET_VIEW}); every lesson must respond to widgets"
+    times = {cell["id"]: round(seconds, 3) for cell, seconds in _verify_cell_times(nb)}
+    print(f"{path.name}: predict-then-verify cells, s: {times}")
+    slow = {cell: seconds for cell, seconds in times.items() if seconds > VERIFY_CELL_BUDGET_S}
+    assert not slow, f"{path.name}: predict-then-verify cells over {VERIFY_CELL_BUDGET_S} s: {slow}"
+
+
+def _verify_cell_times(nb):
+    """``(cell, seconds)`` of every code cell tagged "verify", from the timing nbclient records in its metadata."""
+    for cell in nb.cells:
+        if cell.cell_type != "code" or "verify" not in cell.metadata.get("tags", []):
+            continue
+        timing = cell.metadata.get("execution", {})
+        start, end = timing.get("iopub.execute_input"), timing.get("shell.execute_reply")
+        assert start and end, f"cell {cell['id']}: nbclient recorded no timing"
+        seconds = (datetime.datetime.fromisoformat(end.replace("Z", "+00:00")) - datetime.datetime.fromisoformat(start.replace("Z", "+00:00"))).total_seconds()
+        yield cell, seconds

@@ -7,6 +7,12 @@ question. ``teachers/answers.md`` answers question ``k`` of lesson ``NN``,
 asked in cell ``ID``, under a heading ``### LNN Qk (cell ID)``. A lesson that
 gains a question without an answer fails here, as does an answer whose
 question moved or went.
+
+Also checked: the predict-then-verify cells (a markdown cell starting
+``**Predict:**`` and the code cell after it, tagged ``verify``, which checks
+the prediction with ``assert`` or prints it) number two to three per lesson.
+That they run, and within a second each in fast mode, is
+``tests/test_lessons.py``'s business.
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ NUMBERED_ITEM = re.compile(r"^(\d+)\.\s+\S", re.MULTILINE)
 ANSWER_HEADING = re.compile(r"^### L(\d{2}) Q(\d+) \(cell ([\w-]+)\)\s*$", re.MULTILINE)
 #: An answer shorter than this many words is a placeholder, not an answer.
 MIN_WORDS = 40
+PREDICT = re.compile(r"^\*\*Predict:\*\*")
 PLACEHOLDERS = re.compile(r"\b(TODO|TBD|FIXME|XXX)\b|\.\.\.\s*$")
 
 
@@ -107,3 +114,13 @@ def test_a_new_question_without_an_answer_is_found(tmp_path):
     assert questions == [("12", 1, "abc123"), ("12", 2, "abc123")]
     answers = guide_answers("### L12 Q1 (cell abc123)\n\n" + "word " * MIN_WORDS + "\n")
     assert unanswered(questions, answers) == [("12", 2, "abc123")]
+@pytest.mark.parametrize("path", LESSON_FILES, ids=lambda p: p.stem)
+def test_each_lesson_has_two_or_three_predict_then_verify_cells(path):
+    cells = nbformat.read(path, as_version=4).cells
+    pairs = [(cell, cells[i + 1] if i + 1 < len(cells) else None) for i, cell in enumerate(cells)
+             if cell.cell_type == "markdown" and PREDICT.match(cell.source)]
+    assert 2 <= len(pairs) <= 3, f"{path.name}: {len(pairs)} predict-then-verify cells"
+    for predict, verify in pairs:
+        assert verify is not None and verify.cell_type == "code", f"{path.name} cell {predict['id']}: no code cell verifies it"
+        assert "verify" in verify.metadata.get("tags", []), f"{path.name} cell {verify['id']}: tag it 'verify' (timed by test_lessons)"
+        assert re.search(r"\bassert\b|\bprint\(", verify.source), f"{path.name} cell {verify['id']}: assert or print the result"
