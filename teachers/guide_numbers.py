@@ -143,6 +143,21 @@ def lesson_06():
             twist = math.degrees(s.state[names.index("primary_7_left.twist")])
             bend = math.degrees(sum(s.state[names.index(f"primary_7_left.bend_{j + 1}")] for j in range(m.feathers.segments)))
             print(f"{label}, {stroke} at 20°: primary 7 twist {twist:+.2f}°, total bend {bend:+.2f}°")
+    from workbench import aero
+
+    _, _, model = bird_models("eagle")
+    names = model.state_names
+    twist = np.array([n.endswith(".twist") for n in names])
+
+    def middle_angle_of_attack(steady, state, feather=6):  # lesson 06's cell: primary 7's middle segment
+        quad = model.geometry(steady.q, steady.tail_spread, state).corners["primaries_left"][feather, model.segments // 2]
+        normal = np.cross(quad[0] - quad[3], quad[1] - quad[0])
+        return math.degrees(aero.angle_of_attack(steady.wind, normal / np.linalg.norm(normal)))
+
+    for stroke, angle in (("downstroke", 20.0), ("upstroke", -20.0)):
+        s = feather_steady_state("eagle", angle_deg=angle)
+        print(f"eagle, {stroke} at 20°: primary 7's middle segment meets the air at {middle_angle_of_attack(s, s.state):+.1f}° "
+              f"with its twist, {middle_angle_of_attack(s, np.where(twist, 0.0, s.state)):+.1f}° without")
     app = vb.explore_feathers("eagle")
     for angle in (10.0, 20.0, 40.0):
         app.controls["angle"].value = angle

@@ -39,7 +39,8 @@ from workbench.viz.skeleton_figure import skeleton_layout, update_skeleton_panel
 from workbench.wingbeat import CONTROLLED_DOFS
 
 #: Figure resolution of the apps: 96 dpi shows a 9-point text as 9 points (issue 14: at 72 dpi the
-#: figures' 6-7 point labels read as 4.5-5 points); a redraw stays near 0.15 s.
+#: figures' 6-7 point labels read as 4.5-5 points). The price: PNGs of 1.1-1.3 Mpx, a refresh of about
+#: 90 ms in the kernel instead of 67 ms (2026-12-24, this 2-core machine).
 APP_DPI = 96
 
 
@@ -215,7 +216,8 @@ def explore_feathers(bird="eagle"):
 
     cruise = cruise_speed(models)
     def wide_slider(description, value, lo, hi, step, fmt):
-        return slider(description, value, lo, hi, step, fmt, width="420px", label_width="150px")
+        # 460 px: the track keeps about 210 px beside the 150 px label and the readout (issue 14: >= 200 px to drag).
+        return slider(description, value, lo, hi, step, fmt, width="460px", label_width="150px")
 
     controls = {
         "speed": wide_slider("air speed (m/s)", round(cruise, 1), 0.0, round(2.0 * cruise, 1), 0.1, ".1f"),
