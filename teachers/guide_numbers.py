@@ -49,6 +49,9 @@ def lesson_01():
     phi = np.linspace(0.0, math.pi, 4001)
     print(f"eagle default spread u5: down {ud}, up {uu}")
     print(f"mean spread over the downstroke: g2 {np.mean(wb.g2(ud, uu, phi[:-1])):.3f}, g1 {np.mean(wb.g1(ud, uu, phi)):.3f}")
+    up = phi + math.pi
+    print(f"mean spread over the upstroke: g2 {np.mean(wb.g2(ud, uu, up[:-1])):.3f}, g1 {np.mean(wb.g1(ud, uu, up)):.3f}")
+    print(f"g1 at the downstroke's start, middle, end (phi 0, pi/2, pi): {np.round(wb.g1(ud, uu, np.array([0.0, math.pi / 2, math.pi])), 3)}")
     _, _, model = bird_models("eagle")
     for spread in (1.0, 0.95, 0.75, 0.5, 0.0):
         g = model.geometry(stream_pose("eagle", spread), 0.5, model.initial_state())
@@ -99,6 +102,10 @@ def lesson_04():
     eagle = load_bird("eagle")
     for deg in (45, 60, 80, 89, 90):
         print(f"eagle c_l({deg}°) = {float(eagle.lift(math.radians(deg))):.3f}, c_d = {float(eagle.drag(math.radians(deg))):.3f}")
+    points = list(eagle.lift.points)
+    flat = aero.CoefficientCurve([(-90.0, 0.0), *points[1:-1], (90.0, 0.0)])  # x0, x4 moved to zero lift
+    for deg in (30, 45, 60, 80):
+        print(f"x0, x4 at c_l = 0: c_l({deg}°) = {float(flat(math.radians(deg))):.3f} (today {float(eagle.lift(math.radians(deg))):.3f})")
     for deg in (89.0, 89.9, 90.0):
         a = math.radians(deg)
         v = np.array([-12.0 * math.cos(a), 0.0, -12.0 * math.sin(a)])  # 12 m/s, from below at deg
