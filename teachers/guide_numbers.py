@@ -260,6 +260,8 @@ def lesson_09():
         r = runs[seed] = anneal.anneal(problem.objective, problem.x_start, problem.lower, problem.upper, iterations=1000, seed=seed)
         accepted = np.asarray(r.history.accepted, bool)
         moves = np.bincount(np.asarray(r.history.indices)[accepted], minlength=len(names))
+        proposed = np.bincount(np.asarray(r.history.indices), minlength=len(names))
+        print(f"   accepted / proposed: " + ", ".join(f"{n} {moves[names.index(n)]}/{proposed[names.index(n)]}" for n in ("u7", "u8", "uT", "u5_u")))
         top = sorted(((int(c), n) for n, c in zip(names, moves)), reverse=True)[:4]
         print(f"seed {seed}, 1000 iterations: E {r.value_start:.4g} -> {r.value:.4g}, {r.history.acceptance_rate:.0%} accepted "
               f"({accepted[-200:].mean():.0%} of the last 200), u_T {1000 * r.x[names.index('uT')]:.0f} ms; most accepted moves {top}")
@@ -291,6 +293,14 @@ def lesson_10():
               f"({s['wall_time_s'] / s['beats']:.1f} s per beat, {s['wall_time_s'] / s['flight_time_s']:.0f} s per second flown); "
               f"final/max deviation {s['final_deviation_m']:.2f}/{s['max_deviation_m']:.2f} m, final speed error {s['final_speed_error_m_per_s']:+.2f} m/s; "
               f"{at_low} of {len(d.beat_durations)} beats at the lower u_T bound; largest E rise: beat {j - 1} ({v[j - 1]:.3g}) -> beat {j} ({v[j]:.3g})")
+
+
+    from workbench import feasibility
+
+    for name in ("eagle-landing", "eagle-full", "eagle-takeoff"):
+        d = feasibility.path_demands("eagle", name).summary()
+        print(f"{name}: slowest {d['lowest_speed_over_stall_speed']:.2f} x stall speed, beyond gliding {d['time_beyond_gliding_s']:.2f} of "
+              f"{d['flight_time_s']:.2f} s, braking up to {d['max_braking_per_weight']:.2f} x weight, thrust up to {d['max_thrust_per_weight']:.2f} x weight")
 
 
 def lesson_11():
