@@ -314,6 +314,12 @@ def lesson_11():
         when = f"first at or below annealing's final E after {h.wall_times[reached[0]]:.1f} s (evaluation {reached[0] + 1})" if reached.size else "never at annealing's final E"
         print(f"{name}: exact E {r.value:.4g}, own E down to {h.best[-1]:.4g}; {len(h)} evaluations ({r.gradient_evaluations} with gradient) "
               f"in {h.wall_times[-1]:.1f} s + setup {shipped.setup_seconds[name]:.1f} s; {when}")
+    # the pendulum of section 4 (vo.explore_shooting's defaults: 40 intervals, 3 s, 8 segments), and a 6 s horizon
+    for limit, duration in ((8.0, 3.0), (5.0, 3.0), (4.0, 3.0), (3.0, 3.0), (3.0, 6.0)):
+        for segments in (1, 8):
+            run = vo.swing_up(segments=segments, torque_limit=limit, duration=duration)
+            print(f"pendulum, torque limit {limit:g} N m, {duration:g} s, {run.method}: {run.status} after {run.iterations} iterations, "
+                  f"largest defect {run.defects[-1]:.1e}, ∫u² {run.objective[-1]:.3g}")
     trim = vo.load_trim(LESSONS / "data" / "optimizers" / "eagle-trim.npz")
     s = trim.summary
     print(f"trim beat: {s['frequency_hz']:.2f} Hz (Pennycuick {s['pennycuick_1996_hz']:.2f}), IPOPT {s['iterations']} iterations, "
