@@ -2,7 +2,7 @@
 
 Run from the repository's root, all sections or some:
 
-    python teachers/guide_numbers.py            # all (about 3 minutes on 2 cores; most of it is annealing)
+    python teachers/guide_numbers.py            # all (about 6 minutes on 2 cores: annealing and IPOPT runs)
     python teachers/guide_numbers.py L05 L09    # the numbers of lessons 05 and 09
 
 Each line names what it measured. The simulations use the compiled fast path
@@ -314,6 +314,12 @@ def lesson_11():
         when = f"first at or below annealing's final E after {h.wall_times[reached[0]]:.1f} s (evaluation {reached[0] + 1})" if reached.size else "never at annealing's final E"
         print(f"{name}: exact E {r.value:.4g}, own E down to {h.best[-1]:.4g}; {len(h)} evaluations ({r.gradient_evaluations} with gradient) "
               f"in {h.wall_times[-1]:.1f} s + setup {shipped.setup_seconds[name]:.1f} s; {when}")
+    from workbench.optimize import make_optimizer
+
+    problem = _problem()
+    for sharpness in (2.0, 20.0, 200.0):  # question 5: IPOPT's defaults (30 iterations, 2 passes), only the sharpness changed
+        r = make_optimizer("ipopt", sharpness=sharpness).optimize(problem, seed=0)
+        print(f"IPOPT, sharpness {sharpness:g}: exact E {r.value:.4g} ({r.status}, {len(r.history)} evaluations)")
     # the pendulum of section 4 (vo.explore_shooting's defaults: 40 intervals, 3 s, 8 segments), and a 6 s horizon
     for limit, duration in ((8.0, 3.0), (5.0, 3.0), (4.0, 3.0), (3.0, 3.0), (3.0, 6.0)):
         for segments in (1, 8):
