@@ -1,13 +1,31 @@
 """µs per simulation step per bird: numpy, interpreted, compiled, beside Pinocchio's ``aba``.
 
-Printed figures, not a timed test (DESIGN.md). Run ``python benchmarks/step.py``.
-Pinocchio (``pip install pin``) runs ``aba`` on the
-same tree (``to_pinocchio`` imported from tests/test_dynamics.py) with the same external
-forces argument, in the same process.
+Printed figures, not a timed test (DESIGN.md)::
+
+    python benchmarks/step.py            # a table
+    python benchmarks/step.py --json     # one JSON object (issue 13's yardstick)
+    python benchmarks/step.py --birds eagle --repeat 9
+
+Pinocchio (``pip install pin``) runs ``aba`` on the same tree
+(``to_pinocchio`` imported from tests/test_dynamics.py) with the same
+external forces argument, in the same process, right after the bird's
+compiled step: ``ratio_to_pinocchio`` compares two figures of one run, which
+is what to compare between runs (timings move by tens of percent with the
+machine's load; the load average is printed beside them).
+
+JSON: ``{"load_average_start": [1, 5, 15 min], "load_average_end": [...],
+"cpus": n, "birds": {name: {"step_us", "pinocchio_aba_us",
+"ratio_to_pinocchio", "numpy_step_us", "interpreted_step_us",
+"steps_per_beat", "beat_ms", "compile_s", "aerodynamics"}},
+"eagle_400_steps_ms": ...}``. ``step_us`` is the compiled step with the
+feathers (the default beat's rollout divided by its steps, best of
+``--repeat``).
 """
 
 from __future__ import annotations
 
+import argparse
+import json
 import os
 import sys
 import tempfile
@@ -27,7 +45,9 @@ from workbench.skeleton import build_skeleton  # noqa: E402
 from workbench.wingbeat import targets  # noqa: E402
 from test_dynamics import to_pinocchio  # noqa: E402
 
+
 def best(fn, repeat=5):
+    """The fastest of ``repeat`` timed calls of ``fn`` (s): the least disturbed by other jobs."""
     times = []
     for _ in range(repeat):
         t = time.perf_counter()
@@ -36,7 +56,8 @@ def best(fn, repeat=5):
     return min(times)
 
 
-def pinocchio_us(sk, x):
+def pinocchio_us(sk, x, repeat=3):
+    """µs per ``pinocchio.aba`` call from Python on the bird's tree (NaN without Pinocchio)."""
     try:
         import pinocchio as pin
     except ImportError:
@@ -47,46 +68,79 @@ def pinocchio_us(sk, x):
     tau = numpy.zeros(20)
     fext = [pin.Force.Zero() for _ in range(model.njoints)]
     n = 20000
+
     def run():
         for _ in range(n):
             pin.aba(model, data, q, v, tau, fext)
-    return best(run, 3) / n * 1e6
+
+    return best(run, repeat) / n * 1e6
 
 
-def main():
-    cache = Path(os.environ.get("BENCH_CACHE") or tempfile.mkdtemp(prefix="workbench-bench-"))
-    # Timings on a shared machine scale with its load: say what it was.
-    print(f"load average at start: {os.getloadavg()[0]:.2f} on {os.cpu_count()} CPUs")
-    print(f"{'bird':8s} {'steps/beat':>10s} {'numpy µs':>10s} {'interp µs':>10s} {'compiled µs':>12s} {'pin aba µs':>11s} "
-          f"{'ratio':>6s} {'beat ms':>8s} {'compile s':>9s}")
-    for name in available_birds():
-        sk = build_skeleton(name)
-        fm = build_feathers(sk.bird, sk)
-        print(f"{name}: aerodynamics {fm!r}")
-        beat = sk.bird.default_wingbeat()
-        t = time.perf_counter()
-        comp = build(sk, feathers=fm, mode="compiled", cache_dir=cache)
-        compile_s = time.perf_counter() - t
-        interp = build(sk, feathers=fm, mode="interpreted")
-        npy = build(sk, feathers=fm, mode="numpy")
-        x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
-        steps = int(round(float(beat.duration) / comp.dt))
-        beat_s = best(lambda: comp.simulate(beat, x0))
-        interp_s = best(lambda: interp.simulate(beat, x0, duration=50 * interp.dt), 3) / 50
-        npy_s = best(lambda: npy.simulate(beat, x0, duration=10 * npy.dt), 2) / 10
-        pin_us = pinocchio_us(sk, x0)
-        comp_us = beat_s / steps * 1e6
-        print(f"{name:8s} {steps:10d} {npy_s * 1e6:10.0f} {interp_s * 1e6:10.1f} {comp_us:12.2f} {pin_us:11.2f} "
-              f"{comp_us / pin_us:6.2f} {beat_s * 1e3:8.2f} {compile_s:9.1f}")
-    sk = build_skeleton("eagle")
+def measure(name: str, cache: Path, repeat: int = 5) -> dict:
+    """One bird's figures (µs per step on each evaluator, Pinocchio's ``aba``, their ratio)."""
+    sk = build_skeleton(name)
     fm = build_feathers(sk.bird, sk)
+    beat = sk.bird.default_wingbeat()
+    t = time.perf_counter()
     comp = build(sk, feathers=fm, mode="compiled", cache_dir=cache)
+    compile_s = time.perf_counter() - t
+    interp = build(sk, feathers=fm, mode="interpreted")
+    npy = build(sk, feathers=fm, mode="numpy")
+    x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
+    steps = int(round(float(beat.duration) / comp.dt))
+    beat_s = best(lambda: comp.simulate(beat, x0), repeat)
+    pin_us = pinocchio_us(sk, x0)
+    interp_s = best(lambda: interp.simulate(beat, x0, duration=50 * interp.dt), 3) / 50
+    npy_s = best(lambda: npy.simulate(beat, x0, duration=10 * npy.dt), 2) / 10
+    step_us = beat_s / steps * 1e6
+    return {
+        "aerodynamics": repr(fm),
+        "steps_per_beat": steps,
+        "step_us": step_us,
+        "pinocchio_aba_us": pin_us,
+        "ratio_to_pinocchio": step_us / pin_us,
+        "numpy_step_us": npy_s * 1e6,
+        "interpreted_step_us": interp_s * 1e6,
+        "beat_ms": beat_s * 1e3,
+        "compile_s": compile_s,
+    }
+
+
+def eagle_400_steps_ms(cache: Path) -> float:
+    sk = build_skeleton("eagle")
+    comp = build(sk, feathers=build_feathers(sk.bird, sk), mode="compiled", cache_dir=cache)
     beat = sk.bird.default_wingbeat()
     x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
-    s = best(lambda: comp.simulate(beat, x0, duration=400 * comp.dt), 10)
-    print(f"eagle, 400-step beat (compiled): {s * 1e3:.2f} ms (target <= 8 ms)")
-    print(f"load average at end: {os.getloadavg()[0]:.2f}")
+    return best(lambda: comp.simulate(beat, x0, duration=400 * comp.dt), 10) * 1e3
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
+    parser.add_argument("--birds", nargs="*", default=list(available_birds()))
+    parser.add_argument("--repeat", type=int, default=5, help="timed beats per bird; the fastest counts")
+    args = parser.parse_args(argv)
+    cache = Path(os.environ.get("BENCH_CACHE") or tempfile.mkdtemp(prefix="workbench-bench-"))
+    out = {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "birds": {}}
+    if not args.json:
+        print(f"load average at start: {out['load_average_start'][0]:.2f} on {out['cpus']} CPUs")
+        print(f"{'bird':8s} {'steps/beat':>10s} {'numpy µs':>10s} {'interp µs':>10s} {'compiled µs':>12s} {'pin aba µs':>11s} "
+              f"{'ratio':>6s} {'beat ms':>8s} {'compile s':>9s}")
+    for name in args.birds:
+        r = out["birds"][name] = measure(name, cache, args.repeat)
+        if not args.json:
+            print(f"{name}: aerodynamics {r['aerodynamics']}")
+            print(f"{name:8s} {r['steps_per_beat']:10d} {r['numpy_step_us']:10.0f} {r['interpreted_step_us']:10.1f} "
+                  f"{r['step_us']:12.2f} {r['pinocchio_aba_us']:11.2f} {r['ratio_to_pinocchio']:6.2f} {r['beat_ms']:8.2f} {r['compile_s']:9.1f}")
+    out["eagle_400_steps_ms"] = eagle_400_steps_ms(cache)
+    out["load_average_end"] = list(os.getloadavg())
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        print(f"eagle, 400-step beat (compiled): {out['eagle_400_steps_ms']:.2f} ms (target <= 8 ms)")
+        print(f"load average at end: {out['load_average_end'][0]:.2f}")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    raise SystemExit(main())

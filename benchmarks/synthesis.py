@@ -2,7 +2,21 @@
 
     python benchmarks/synthesis.py                 # one beat of 1000 iterations per bird, 1 and 2 workers
     python benchmarks/synthesis.py --full          # also every bird's full path (minutes each)
+    python benchmarks/synthesis.py --full --json --no-beat   # only the full paths, one JSON object
+    python benchmarks/synthesis.py --full --json --iterations 50 --birds eagle   # a short try
     python benchmarks/synthesis.py --shipped       # the full paths' figures from lessons/data/flights/
+
+Flags: ``--iterations N`` annealing iterations per beat (default 1000, as
+Table 2's runs; the speed-ups beside the paper mean something only then);
+``--birds`` which birds; ``--workers`` candidates at once in the full paths
+(default 2, the synthesis's default); ``--no-beat`` skips the one-beat
+section; ``--json`` prints one JSON object instead of tables:
+``{"load_average_start", "load_average_end", "cpus", "iterations",
+"one_beat": {bird: ...}, "full": {bird: {"wall_time_s", "cpu_time_s",
+"cpu_per_wall", "speedup_vs_table2", "max_deviation_m",
+"final_speed_error_m_per_s", ...}}, "shipped": {...}}``. ``cpu_time_s`` is
+the process's CPU time (all threads) over the run: ``cpu_per_wall`` near 2
+means both cores were busy.
 
 The paper's optimization times (Table 2: eagle 218, raven 232, sparrow 324
 min on a 2.8 GHz Pentium 4) are for the full paths; the target here is
@@ -49,15 +63,21 @@ def one_beat(bird: str, iterations: int) -> dict:
     }
 
 
-def full_path(bird: str, iterations: int) -> dict:
-    start = time.perf_counter()
-    r = synthesis.synthesize(bird, f"{bird}-full", iterations=iterations, simulator=build(load_bird(bird)))
-    wall = time.perf_counter() - start
-    return _figures(r.summary(), wall)
+def full_path(bird: str, iterations: int, workers: int = 2) -> dict:
+    """Fly ``<bird>-full`` now: its summary's figures, wall and CPU time beside Table 2's optimization time."""
+    sim = build(load_bird(bird))  # compiled (or found in the cache) before the clock starts
+    load = os.getloadavg()
+    start, cpu = time.perf_counter(), time.process_time()
+    r = synthesis.synthesize(bird, f"{bird}-full", iterations=iterations, workers=workers, simulator=sim)
+    wall, cpu = time.perf_counter() - start, time.process_time() - cpu
+    row = _figures(r.summary(), wall)
+    row.update(iterations=iterations, workers=workers, cpu_time_s=cpu, cpu_per_wall=cpu / wall, load_average_start=list(load), load_average_end=list(os.getloadavg()))
+    return row
 
 
 def _figures(s: dict, wall: float | None = None) -> dict:
     wall = s["wall_time_s"] if wall is None else wall
+    paper_s = s["reference"]["paper_optimization_time_min"] * 60
     return {
         "scenario": s["scenario"],
         "status": s["status"],
@@ -66,11 +86,13 @@ def _figures(s: dict, wall: float | None = None) -> dict:
         "final_deviation_m": s["final_deviation_m"],
         "max_deviation_m": s["max_deviation_m"],
         "rms_speed_error_m_s": s["rms_speed_error_m_per_s"],
+        "final_speed_error_m_per_s": s["final_speed_error_m_per_s"],
         "cruise_hz": s["cruise_wingbeat_frequency_hz"],
         "pennycuick_hz": s["reference"]["pennycuick_1996_hz"],
+        "wall_time_s": wall,
         "wall_min": wall / 60,
         "paper_min": s["reference"]["paper_optimization_time_min"],
-        "speedup_vs_paper": s["reference"]["paper_optimization_time_min"] * 60 / wall,
+        "speedup_vs_table2": paper_s / wall,
     }
 
 
@@ -90,21 +112,41 @@ def main(argv=None) -> int:
     parser.add_argument("--full", action="store_true", help="synthesize every bird's full path (minutes each)")
     parser.add_argument("--shipped", action="store_true", help="print the shipped full paths' figures")
     parser.add_argument("--birds", nargs="*", default=list(BIRDS))
+    parser.add_argument("--workers", type=int, default=2, help="candidates at once in the full paths (default 2)")
+    parser.add_argument("--no-beat", action="store_true", help="skip the one-beat section")
+    parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     args = parser.parse_args(argv)
-    print(f"load average at start: {os.getloadavg()[0]:.2f}; {os.cpu_count()} cores\n")
-    print(f"one annealed wingbeat ({args.iterations} iterations, the bird's cruise path):")
-    _table([one_beat(b, args.iterations) for b in args.birds])
+    if args.iterations < 1:
+        parser.error("--iterations must be at least 1")
+    out = {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "iterations": args.iterations}
+    say = (lambda *a: None) if args.json else print
+    say(f"load average at start: {out['load_average_start'][0]:.2f}; {out['cpus']} cores\n")
+    if not args.no_beat:
+        out["one_beat"] = {b: one_beat(b, args.iterations) for b in args.birds}
+        say(f"one annealed wingbeat ({args.iterations} iterations, the bird's cruise path):")
+        if not args.json:
+            _table(list(out["one_beat"].values()))
     if args.full:
-        print("full paths (synthesized now):")
-        _table([full_path(b, args.iterations) for b in args.birds])
+        out["full"] = {}
+        for b in args.birds:
+            out["full"][b] = full_path(b, args.iterations, args.workers)
+        say(f"full paths (synthesized now, {args.iterations} iterations per beat):")
+        if not args.json:
+            _table([{k: v for k, v in r.items() if not k.startswith("load")} for r in out["full"].values()])
     if args.shipped:
-        rows = []
+        out["shipped"] = {}
         for b in args.birds:
             f = ROOT / "lessons" / "data" / "flights" / f"{b}-full" / "summary.json"
             if f.is_file():
-                rows.append(_figures(json.loads(f.read_text())))
-        print("full paths (shipped results, lessons/data/flights/):")
-        _table(rows)
+                out["shipped"][b] = _figures(json.loads(f.read_text()))
+        say("full paths (shipped results, lessons/data/flights/):")
+        if not args.json:
+            _table(list(out["shipped"].values()))
+    out["load_average_end"] = list(os.getloadavg())
+    if args.json:
+        print(json.dumps(out, indent=1))
+    else:
+        print(f"load average at end: {out['load_average_end'][0]:.2f}")
     return 0
 
 
