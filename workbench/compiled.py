@@ -87,6 +87,7 @@ __all__ = [
     "cache_directory",
     "compile_function",
     "compile_rollout",
+    "compile_source",
     "rollout",
 ]
 
@@ -193,6 +194,7 @@ def compile_rollout(
     flags=DEFAULT_FLAGS,
     cache_dir=None,
     timeout: float = 600.0,
+    extra_sources=(),
 ) -> Stepper:
     """Build the chunk Function of ``step`` and compile it (or find it in the cache).
 
@@ -225,6 +227,11 @@ def compile_rollout(
         Default :func:`cache_directory`.
     timeout : float
         Seconds the compiler may take before the build counts as failed.
+    extra_sources : sequence of (c_source, flags, libs)
+        C files compiled with their own flags and linked into the library:
+        the hand-written functions ``step`` calls as CasADi externals (the
+        feather kernel, :mod:`workbench.feather_kernel`); ``libs`` are
+        linker arguments (``"-lmvec"``). Part of the cache key.
 
     Returns
     -------
@@ -250,7 +257,8 @@ def compile_rollout(
 
     function = _chunk_function(step, chunk, c_name, **sizes)
     try:
-        compiled, lib, hit, seconds = _compiled(function, c_name, cache_key, compiler, tuple(flags), cache_dir, timeout)
+        extra = tuple((str(src), tuple(fl), tuple(libs)) for src, fl, libs in extra_sources)
+        compiled, lib, hit, seconds = _compiled(function, c_name, cache_key, compiler, tuple(flags), cache_dir, timeout, extra)
     except _BuildFailed as e:
         if mode == "compiled":
             raise CompilationError(f"could not compile {c_name!r}: {e}") from None
@@ -563,28 +571,44 @@ class _BuildFailed(Exception):
     """Internal: why compiling or loading failed (becomes a warning or a CompilationError)."""
 
 
-def _compiled(function, name, cache_key, compiler, flags, cache_dir, timeout):
+def _compiled(function, name, cache_key, compiler, flags, cache_dir, timeout, extra=()):
     """The compiled ``function``, from the cache or built: ``(function, path, cache_hit, compile_seconds)``."""
-    lib, hit, seconds = _build_library(function, name, cache_key, compiler, flags, cache_dir, timeout)
+    lib, hit, seconds = _build_library(function, name, cache_key, compiler, flags, cache_dir, timeout, extra=extra)
     try:
         return _load(name, lib, function), lib, hit, seconds
     except _BuildFailed as e:
         if not hit:
             raise
         log.warning("%s: rebuilding the cached library, which does not load: %s", name, e)
-    lib, hit, seconds = _build_library(function, name, cache_key, compiler, flags, cache_dir, timeout, force=True)
+    lib, hit, seconds = _build_library(function, name, cache_key, compiler, flags, cache_dir, timeout, force=True, extra=extra)
     return _load(name, lib, function), lib, hit, seconds
 
 
-def _build_library(function, name, cache_key, compiler, flags, cache_dir, timeout, force=False):
+def compile_source(source: str, name: str, *, flags=DEFAULT_FLAGS, libs=(), compiler=None, cache_dir=None, timeout: float = 600.0) -> Path:
+    """A shared library from hand-written C ``source``, through the same cache: its path.
+
+    For C functions loaded with ``casadi.external`` (the feather kernel,
+    :mod:`workbench.feather_kernel`). Raises :class:`CompilationError`.
+    """
+    try:
+        return _build_source(str(source), _c_identifier(name), "", compiler, tuple(flags), cache_dir, timeout, libs=tuple(libs))[0]
+    except _BuildFailed as e:
+        raise CompilationError(f"could not compile {name!r}: {e}") from None
+
+
+def _build_library(function, name, cache_key, compiler, flags, cache_dir, timeout, force=False, extra=()):
     """Path of a library for ``function``, compiling it unless cached: ``(path, cache_hit, seconds)``."""
+    cg = _ca.CodeGenerator(f"{name}.c", {"with_header": False})
+    cg.add(function)
+    return _build_source(cg.dump(), name, cache_key, compiler, flags, cache_dir, timeout, force, extra=extra)
+
+
+def _build_source(source, name, cache_key, compiler, flags, cache_dir, timeout, force=False, extra=(), libs=()):
+    """Path of a library of C ``source`` (and the ``extra`` (source, flags, libs) objects), unless cached."""
     cc = shutil.which(compiler or os.environ.get("CC") or "gcc")
     if cc is None:
         raise _BuildFailed(f"C compiler {compiler or os.environ.get('CC') or 'gcc'!r} not found on PATH")
-    cg = _ca.CodeGenerator(f"{name}.c", {"with_header": False})
-    cg.add(function)
-    source = cg.dump()
-    key = _cache_key(source, cache_key, cc, flags)
+    key = _cache_key(source, cache_key, cc, flags, extra, libs)
     directory = Path(cache_dir) if cache_dir is not None else cache_directory()
     lib = directory / f"{name[:64]}-{key[:24]}{_LIB_SUFFIX}"
     meta_path = lib.with_suffix(".json")
@@ -605,19 +629,18 @@ def _build_library(function, name, cache_key, compiler, flags, cache_dir, timeou
         c_file = build / f"{name}.c"
         c_file.write_text(source)
         out = build / f"{name}{_LIB_SUFFIX}"
-        command = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(c_file), "-lm"]
-        log.info("%s: compiling %.0f kB of C: %s", name, len(source) / 1e3, " ".join(command))
         start = time.perf_counter()
-        try:
-            done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
-        except subprocess.TimeoutExpired:
-            raise _BuildFailed(f"{cc} took more than {timeout:g} s") from None
-        except OSError as e:
-            raise _BuildFailed(f"could not run {cc}: {e}") from None
+        objects, extra_libs = [], []
+        for i, (x_source, x_flags, x_libs) in enumerate(extra):
+            x_file, x_obj = build / f"extra_{i}.c", build / f"extra_{i}.o"
+            x_file.write_text(x_source)
+            _run_compiler([cc, *x_flags, "-fPIC", "-c", "-o", str(x_obj), str(x_file)], cc, timeout)
+            objects.append(str(x_obj))
+            extra_libs += [lib_ for lib_ in x_libs if lib_ not in extra_libs]
+        command = [cc, *flags, "-shared", "-fPIC", "-o", str(out), str(c_file), *objects, *libs, *extra_libs, "-lm"]
+        log.info("%s: compiling %.0f kB of C: %s", name, len(source) / 1e3, " ".join(command))
+        _run_compiler(command, cc, timeout)
         seconds = time.perf_counter() - start
-        if done.returncode != 0:
-            tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-15:])
-            raise _BuildFailed(f"{cc} failed with exit status {done.returncode}:\n{tail}")
         if not out.is_file():
             raise _BuildFailed(f"{cc} exited normally but wrote no library")
         log.info("%s: compiled in %.1f s -> %s", name, seconds, lib)
@@ -647,6 +670,18 @@ def _build_library(function, name, cache_key, compiler, flags, cache_dir, timeou
     return lib, False, seconds
 
 
+def _run_compiler(command, cc, timeout):
+    try:
+        done = subprocess.run(command, capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        raise _BuildFailed(f"{cc} took more than {timeout:g} s") from None
+    except OSError as e:
+        raise _BuildFailed(f"could not run {cc}: {e}") from None
+    if done.returncode != 0:
+        tail = "\n".join((done.stderr or done.stdout).strip().splitlines()[-15:])
+        raise _BuildFailed(f"{cc} failed with exit status {done.returncode}:\n{tail}")
+
+
 def _load(fname, lib, function):
     """``casadi.external`` of the library, checked against the Function it was built from."""
     try:
@@ -661,7 +696,7 @@ def _load(fname, lib, function):
     return f
 
 
-def _cache_key(source, cache_key, cc, flags):
+def _cache_key(source, cache_key, cc, flags, extra=(), libs=()):
     parts = {
         "code_version": CODE_VERSION,
         "casadi": _ca.__version__,
@@ -673,6 +708,9 @@ def _cache_key(source, cache_key, cc, flags):
         "cache_key": cache_key,
         "source_sha256": hashlib.sha256(source.encode()).hexdigest(),
     }
+    if extra or libs:  # (absent before extra sources existed: older cache entries keep their keys)
+        parts["libs"] = list(libs)
+        parts["extra"] = [[hashlib.sha256(src.encode()).hexdigest(), list(fl), list(lb)] for src, fl, lb in extra]
     return hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).hexdigest()
 
 

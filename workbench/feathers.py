@@ -91,6 +91,7 @@ of the feather Jacobian times ``dt`` at cruise, :meth:`FeatherModel.feather_jaco
 from __future__ import annotations
 
 import dataclasses
+import hashlib
 from types import MappingProxyType
 from typing import Mapping, Protocol, runtime_checkable
 
@@ -534,6 +535,7 @@ class NoFeathers:
         self.skeleton = skeleton
         self.n_bodies = skeleton.tree.n_bodies
         self._casadi = None
+        self._c_kernels = {}  # cache_dir -> (casadi Function with the C kernels, their sources)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.skeleton.bird.name!r})"
@@ -610,6 +612,7 @@ class FeatherModel:
             key = "rectrices" if g.row == "rectrices" else g.name
             self._rows.setdefault(key, []).append(g)
         self._casadi = None
+        self._c_kernels = {}  # cache_dir -> (casadi Function with the C kernels, their sources)
 
     def __repr__(self) -> str:
         counts = ", ".join(f"{r} {n}" for r, n in self.feather_count.items())
@@ -809,6 +812,32 @@ class FeatherModel:
             self._casadi = self._build_casadi()
         return self._casadi
 
+    def c_kernel_function(self, cache_dir=None):
+        """:meth:`casadi_function` with the hand-written, vectorized C kernel (:mod:`workbench.feather_kernel`).
+
+        The same equations as the mapped SX kernel, to about 1e-15; for the
+        compiled step only (an external function: no derivatives, and the
+        interpreter would need the compiled kernel anyway). Returns
+        ``(function, extra_sources)``, the second to link into the step's
+        library (:func:`workbench.compiled.compile_rollout`). Raises
+        :class:`~workbench.errors.CompilationError` where it cannot be built.
+        """
+        key = str(cache_dir)
+        if key not in self._c_kernels:
+            from workbench import feather_kernel
+
+            sources = []
+
+            def kernel(twist, n):
+                tag = hashlib.sha256(repr((self.segments, twist, n, self.bird.lift.points, self.bird.drag.points, self.rho)).encode()).hexdigest()[:12]
+                symbol = f"wbk_feathers_{'twist' if twist else 'bend'}_{n}_{tag}"
+                f, source = feather_kernel.kernel_function(symbol, self.segments, twist, n, self.bird.lift, self.bird.drag, self.rho, cache_dir=cache_dir)
+                sources.append((source, feather_kernel.KERNEL_FLAGS, feather_kernel.KERNEL_LIBS))
+                return f
+
+            self._c_kernels[key] = (self._build_casadi(kernel), tuple(sources))
+        return self._c_kernels[key]
+
     def _kernel_function(self, twist):
         """The SX function of one feather: :func:`_feather_loads`."""
         SX, K = _ca.SX, self.segments
@@ -822,7 +851,10 @@ class FeatherModel:
         outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring), _ca.vertcat(*slope), backward]
         return _ca.Function("feather_load", [c_s, d_s, th_s, psi_s, u_s, w_s, wb_s], outs)
 
-    def _build_casadi(self):
+    def _build_casadi(self, kernel=None):
+        """The MX function around the kernels; ``kernel(twist, n)`` gives the mapped kernel (default the SX one, mapped)."""
+        if kernel is None:
+            kernel = lambda twist, n: self._kernel_function(twist).map(n, "serial")  # noqa: E731
         MX, tree, K = _ca.MX, self.skeleton.tree, self.segments
         bodies = sorted({g.body for g in self.groups})
         slot = {b: 9 * i for i, b in enumerate(bodies)}
@@ -854,7 +886,7 @@ class FeatherModel:
             TH = _ca.reshape(X[theta_idx.ravel(order="F").tolist()], K, n)
             PSI = _ca.reshape(X[_numpy.concatenate([g.twist_idx for g in gs]).tolist()], 1, n) if twist else MX.zeros(1, n)
             kin_cols = [_ca.reshape(kin[[slot[b] + off + i for b in per(lambda g: g.body) for i in range(3)]], 3, n) for off in (0, 3, 6)]
-            outs = self._kernel_function(twist).map(n, "serial")(C, D, TH, PSI, *kin_cols)
+            outs = kernel(twist, n)(C, D, TH, PSI, *kin_cols)
             kinds.append((twist, gs, n, outs))
 
         # The overlap scale of each row from its feathers' tips (§4.4, Figure 7): one SX function.

@@ -59,6 +59,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import logging
 import math
 import weakref
 from pathlib import Path
@@ -69,7 +70,7 @@ import numpy as _numpy
 from workbench import np
 from workbench.compiled import Stepper, compile_rollout, rollout
 from workbench.dynamics import GRAVITY, configuration_derivative, forward_dynamics, forward_kinematics, integrate_configuration
-from workbench.errors import ParameterError, SimulationDiverged
+from workbench.errors import CompilationError, ParameterError, SimulationDiverged
 from workbench.model import BirdModel, bird_model
 from workbench.feathers import FeatherModel, FeatherModelProtocol, build_feathers
 from workbench.skeleton import TREE_DOFS, Skeleton, neutral_state
@@ -97,6 +98,8 @@ __all__ = [
     "state_names",
     "initial_state",
 ]
+
+log = logging.getLogger(__name__)
 
 INTEGRATORS = ("semi_implicit_euler", "rk4")
 
@@ -407,11 +410,14 @@ class Simulator:
         gravity=GRAVITY,
         cache_dir=None,
         bound=None,
+        feather_kernel="auto",
     ):
         if integrator not in INTEGRATORS:
             raise ParameterError("integrator", integrator, f"one of {INTEGRATORS}")
         if mode not in ("auto", "compiled", "interpreted", "numpy"):
             raise ParameterError("mode", mode, '"auto", "compiled", "interpreted" or "numpy"')
+        if feather_kernel not in ("auto", "c", "casadi"):
+            raise ParameterError("feather_kernel", feather_kernel, '"auto", "c" or "casadi"')
         if stable_pd is None:  # the default: stable PD where it exists (see the module docstring)
             stable_pd = integrator == "semi_implicit_euler"
         if stable_pd and integrator != "semi_implicit_euler":
@@ -448,17 +454,27 @@ class Simulator:
         self.armature = self.dt * self._k2 + self.dt**2 * self._k1 if self.stable_pd else None
         self.mode = mode
         self.stepper: Stepper | None = None
-        if mode != "numpy":
-            self.stepper = compile_rollout(
-                self.casadi_step(),
-                chunk,
-                f"bird_{self.bird.name}_{integrator}_{'spd' if stable_pd else 'pd'}",
-                cache_key=self.cache_key,
-                mode=mode,
-                dt=self.dt,
-                cache_dir=cache_dir,
-            )
+        self.feather_kernel = "casadi"  #: which feather kernel the compiled step runs: "c" (workbench.feather_kernel) or "casadi"
+        name = f"bird_{self.bird.name}_{integrator}_{'spd' if stable_pd else 'pd'}"
+        if mode in ("auto", "compiled") and feather_kernel in ("auto", "c") and isinstance(feathers, FeatherModel):
+            try:
+                self.stepper = self._c_kernel_stepper(chunk, name, cache_dir)
+                self.feather_kernel = "c"
+            except CompilationError as e:
+                if feather_kernel == "c":
+                    raise
+                log.info("%s: the feather kernel stays CasADi's: %s", name, e)
+        if mode != "numpy" and self.stepper is None:
+            self.stepper = compile_rollout(self.casadi_step(), chunk, name, cache_key=self.cache_key, mode=mode, dt=self.dt, cache_dir=cache_dir)
+        if self.stepper is not None:
             self.mode = self.stepper.mode
+
+    def _c_kernel_stepper(self, chunk, name, cache_dir):
+        """The compiled step with the hand-written feather kernel linked in (:mod:`workbench.feather_kernel`)."""
+        aero, sources = self.feathers.c_kernel_function(cache_dir)
+        return compile_rollout(
+            self.casadi_step(feathers_function=aero), chunk, name + "_ck", cache_key=self.cache_key, mode="compiled", dt=self.dt, cache_dir=cache_dir, extra_sources=sources
+        )
 
     def __repr__(self):
         return f"Simulator({self.bird.name!r}, {self.integrator}, stable_pd={self.stable_pd}, dt={self.dt:g}, mode={self.mode!r})"
@@ -583,7 +599,7 @@ class Simulator:
         """Stable PD's armature ``dt k2 + dt² k1`` per joint (Tan, Liu & Turk 2011; module docstring)."""
         return dt * _ca.DM(self._k2) + dt**2 * _ca.DM(self._k1) if np.is_casadi(dt) else dt * self._k2 + dt**2 * self._k1
 
-    def casadi_step(self, variable_dt: bool = False) -> _ca.Function:
+    def casadi_step(self, variable_dt: bool = False, feathers_function=None) -> _ca.Function:
         """``step(x, p, t, wind) -> (x⁺, outputs)`` as an MX Function calling SX sub-functions.
 
         The sub-functions (targets, aerodynamics, forward dynamics, configuration
@@ -592,6 +608,9 @@ class Simulator:
         With ``variable_dt`` the step length is a fifth input,
         ``step(x, p, t, wind, dt)`` (for optimizers that stretch a beat's
         steps with its duration); otherwise it is :attr:`dt`, built in.
+        ``feathers_function``: the feathers' aerodynamics (default
+        ``self.feathers.casadi_function()``; the compiled step passes the one
+        with the C kernel, :meth:`FeatherModel.c_kernel_function`).
         """
         SX = _ca.SX
         nq, nv, nf, nb = self.tree.nq, self.tree.nv, self.n_f, self.tree.n_bodies
@@ -605,7 +624,8 @@ class Simulator:
         # The feather model's own function (FeatherModel: its kernel mapped over the feathers, a loop in C).
         MX = _ca.MX
         qm, vm, sm, fm, wm = MX.sym("q", nq), MX.sym("v", nv), MX.sym("s"), MX.sym("f", nf), MX.sym("wind", 3)
-        fext, frate, fstiff, back = self.feathers.casadi_function()(qm, vm, sm, fm, wm)
+        feathers_function = self.feathers.casadi_function() if feathers_function is None else feathers_function
+        fext, frate, fstiff, back = feathers_function(qm, vm, sm, fm, wm)
         aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, world_fn(qm, fext), back])
 
         tau = SX.sym("tau", nv)
