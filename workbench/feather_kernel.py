@@ -33,11 +33,16 @@ CasADi kernel.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as _ca
+import numpy as _numpy
 
-__all__ = ["KERNEL_FLAGS", "KERNEL_LIBS", "kernel_source", "kernel_function"]
+from workbench.compiled import compile_source
+from workbench.errors import CompilationError
+
+__all__ = ["KERNEL_FLAGS", "KERNEL_LIBS", "KernelPlan", "kernel_source", "kernel_function"]
 
 KERNEL_FLAGS = ("-O2", "-fno-math-errno", "-ffp-contract=off")
 """Compiler flags of the kernel's object file (as the step's: no fused multiply-adds)."""
@@ -227,7 +232,7 @@ def _width_section(width, K: int, twist: bool, lift, drag) -> str:
     out += [f"#define {name} {name}_{lanes}" if name not in ("V", "M", "WBK_LANES") else "" for name in _GENERIC]
     out += [f"#define V V{lanes}", f"#define M M{lanes}", f"#define WBK_LANES {lanes}"]
     out += [_curve_c("wbk_cl", lift), _curve_c("wbk_cd", drag)]
-    out.append("static void wbk_body(int n_pad, double (*cs)[WBK_NPAD], const double* dr, double (*th)[WBK_NPAD], const double* ps,")
+    out.append("static void wbk_body(int n_pad, const double (*cs)[WBK_NPAD], const double* dr, double (*th)[WBK_NPAD], const double* ps,")
     out.append("    double (*uu)[WBK_NPAD], double (*ww)[WBK_NPAD], double (*wb)[WBK_NPAD], double (*o_tip)[WBK_NPAD], double (*o_F)[WBK_NPAD],")
     out.append("    double (*o_M)[WBK_NPAD], double (*o_load)[WBK_NPAD], double (*o_spring)[WBK_NPAD], double (*o_slope)[WBK_NPAD], double* o_back) {")
     out.append("  const double half_rho = WBK_HALF_RHO;")
@@ -240,42 +245,85 @@ def _width_section(width, K: int, twist: bool, lift, drag) -> str:
     return "\n".join(out)
 
 
-def kernel_source(symbol: str, segments: int, twist: bool, n: int, lift, drag, rho: float) -> str:
-    """C source of the external Function ``symbol``: the kernel of ``n`` feathers of ``segments`` segments.
+@dataclasses.dataclass(frozen=True, eq=False)
+class KernelPlan:
+    """What one kernel computes: ``n`` feathers of one kind (twisting or not), where their inputs are.
+
+    ``consts`` (n, n_c): the feathers' constant tables (``_Group.consts``),
+    built into the C source; ``drive_index`` (n,): each feather's drive in
+    ``drives = (left spread, right spread, tail spread)``; ``kin_slot`` (n,):
+    the offset in the kinematics vector of its link's ``u, w, wind_b`` (9
+    values); ``theta_index`` (n, K) and ``psi_index`` (n,) (twisting feathers
+    only): its bend and twist states in the feather state vector.
+    """
+
+    segments: int
+    twist: bool
+    consts: _numpy.ndarray
+    drive_index: _numpy.ndarray
+    kin_slot: _numpy.ndarray
+    theta_index: _numpy.ndarray
+    psi_index: _numpy.ndarray | None
+    n_kin: int
+    n_states: int
+
+    @property
+    def count(self) -> int:
+        return len(self.drive_index)
+
+
+def _c_table(name: str, rows, kind: str = "double") -> str:
+    """A static C array, one row a line."""
+    fmt = _c if kind == "double" else (lambda v: str(int(v)))
+    body = ",\n".join("  {" + ", ".join(fmt(v) for v in row) + "}" for row in rows)
+    return f"static const {kind} {name}[{len(rows)}][{len(rows[0])}] = {{\n{body}\n}};"
+
+
+def kernel_source(symbol: str, plan: KernelPlan, lift, drag, rho: float) -> str:
+    """C source of the external Function ``symbol``: ``(kin, drives, feather_state) -> (tip, force, moment, load, spring, slope, backward)``.
 
     The CasADi external-function interface (``symbol``, ``_n_in``, ``_n_out``,
     ``_sparsity_in``, ``_sparsity_out``, ``_work``, ``_checkout``, ...)
-    around one vectorized loop. Inputs and outputs as
-    :meth:`workbench.feathers.FeatherModel._kernel_function` mapped over
-    ``n`` feathers, dense and column-major (one feather a column): they are
-    copied into structure-of-arrays buffers padded to whole vectors (the
-    padding repeats the last feather) and back. The loop is there once per
-    vector width (:data:`_WIDTHS`, 8, 4 or 2 feathers a vector); the first
-    call picks the widest the CPU runs.
+    around one vectorized loop. The outputs are those of
+    :meth:`workbench.feathers.FeatherModel._kernel_function` mapped over the
+    plan's feathers (dense, column-major, one feather a column); the inputs
+    are gathered here, by the plan's index tables, into
+    structure-of-arrays buffers padded to whole vectors (the padding repeats
+    the last feather), and the outputs scattered back. The loop is there
+    once per vector width (:data:`_WIDTHS`, 8, 4 or 2 feathers a vector);
+    the first call picks the widest the CPU runs.
     """
-    K = int(segments)
+    K, twist, n = int(plan.segments), bool(plan.twist), plan.count
     if K < 1 or n < 1:
         raise ValueError("a kernel needs at least one feather of one segment")
     L = K + (1 if twist else 0)
+    consts = _numpy.asarray(plan.consts, dtype=float)
     n_c = len(_CONSTANTS) + K + (2 if twist else 0)
-    rows_in = (n_c, 1, K, 1, 3, 3, 3)
-    rows_out = (3, 3, 3, L, L, L, 1)
+    if consts.shape != (n, n_c):
+        raise ValueError(f"constants of shape {consts.shape}, expected {(n, n_c)}")
     widest = max(w[0] for w in _WIDTHS)
     n_pad = -(-n // widest) * widest
+    pad = _numpy.minimum(_numpy.arange(n_pad), n - 1)  # the padding repeats the last feather
+    tables = [
+        _c_table("wbk_cs", consts[pad].T.tolist()),
+        _c_table("wbk_theta_index", _numpy.asarray(plan.theta_index)[pad].T.tolist(), "int"),
+        _c_table("wbk_gather", [_numpy.asarray(plan.drive_index)[pad].tolist(), _numpy.asarray(plan.kin_slot)[pad].tolist()]
+                 + ([_numpy.asarray(plan.psi_index)[pad].tolist()] if twist else []), "int"),
+    ]
     body = [
-        f"  double cs[{n_c}][WBK_NPAD], dr[WBK_NPAD], th[{K}][WBK_NPAD], ps[WBK_NPAD], uu[3][WBK_NPAD], ww[3][WBK_NPAD], wb[3][WBK_NPAD];",
+        f"  double dr[WBK_NPAD], th[{K}][WBK_NPAD], ps[WBK_NPAD], uu[3][WBK_NPAD], ww[3][WBK_NPAD], wb[3][WBK_NPAD];",
         f"  double o_tip[3][WBK_NPAD], o_F[3][WBK_NPAD], o_M[3][WBK_NPAD], o_load[{L}][WBK_NPAD], o_spring[{L}][WBK_NPAD], o_slope[{L}][WBK_NPAD], o_back[WBK_NPAD];",
+        "  const double *kin = arg[0], *drives = arg[1], *x = arg[2];",
         "  for (int i = 0; i < WBK_NPAD; i++) {",
-        f"    int f = i < {n} ? i : {n - 1};",
-        f"    for (int k = 0; k < {n_c}; k++) cs[k][i] = arg[0][{n_c} * f + k];",
-        "    dr[i] = arg[1][f];",
-        f"    for (int k = 0; k < {K}; k++) th[k][i] = arg[2][{K} * f + k];",
-        "    ps[i] = arg[3] ? arg[3][f] : 0.0;",
-        "    for (int k = 0; k < 3; k++) { uu[k][i] = arg[4][3 * f + k]; ww[k][i] = arg[5][3 * f + k]; wb[k][i] = arg[6][3 * f + k]; }",
+        "    dr[i] = drives[wbk_gather[0][i]];",
+        f"    for (int k = 0; k < {K}; k++) th[k][i] = x[wbk_theta_index[k][i]];",
+        f"    ps[i] = {'x[wbk_gather[2][i]]' if twist else '0.0'};",
+        "    const double *link = kin + wbk_gather[1][i];",
+        "    for (int k = 0; k < 3; k++) { uu[k][i] = link[k]; ww[k][i] = link[3 + k]; wb[k][i] = link[6 + k]; }",
         "  }",
         "  if (!wbk_width) wbk_width = wbk_pick_width();",
     ]
-    call = "(WBK_NPAD, cs, dr, th, ps, uu, ww, wb, o_tip, o_F, o_M, o_load, o_spring, o_slope, o_back);"
+    call = "(WBK_NPAD, wbk_cs, dr, th, ps, uu, ww, wb, o_tip, o_F, o_M, o_load, o_spring, o_slope, o_back);"
     for i, (lanes, *_rest) in enumerate(_WIDTHS):
         body.append(f"  {'if' if i == 0 else 'else if'} (wbk_width == {lanes}) wbk_body_{lanes}{call}")
     outs = (("o_tip", 3), ("o_F", 3), ("o_M", 3), ("o_load", L), ("o_spring", L), ("o_slope", L))
@@ -289,27 +337,30 @@ def kernel_source(symbol: str, segments: int, twist: bool, n: int, lift, drag, r
         pick.append(f'  if (__builtin_cpu_supports("{target}")) return {lanes};' if target else f"  return {lanes};")
     pick.append("}")
 
-    def sparsity(name, rows):
-        arrays = [f"static const wbk_int {symbol}_{name}{i}[3] = {{{r}, {n}, 1}};" for i, r in enumerate(rows)]
-        cases = "".join(f"    case {i}: return {symbol}_{name}{i};\n" for i in range(len(rows)))
+    def sparsity(name, shapes):
+        arrays = [f"static const wbk_int {symbol}_{name}{i}[3] = {{{r}, {c}, 1}};" for i, (r, c) in enumerate(shapes)]
+        cases = "".join(f"    case {i}: return {symbol}_{name}{i};\n" for i in range(len(shapes)))
         return "\n".join(arrays) + f"\nconst wbk_int* {symbol}_sparsity_{name}(wbk_int i) {{\n  switch (i) {{\n{cases}    default: return 0;\n  }}\n}}\n"
 
+    shapes_in = ((plan.n_kin, 1), (3, 1), (plan.n_states, 1))
+    shapes_out = ((3, n), (3, n), (3, n), (L, n), (L, n), (L, n), (1, n))
     return "\n".join(
         [
             _HEADER,
             f"#define WBK_NPAD {n_pad}",
             f"#define WBK_HALF_RHO {_c(0.5 * rho)}",
+            *tables,
             *[_width_section(w, K, twist, lift, drag) for w in _WIDTHS],
             *pick,
             f"int {symbol}(const double** arg, double** res, wbk_int* iw, double* w, int mem) {{",
             *body,
             "}",
-            f"wbk_int {symbol}_n_in(void) {{ return 7; }}",
+            f"wbk_int {symbol}_n_in(void) {{ return 3; }}",
             f"wbk_int {symbol}_n_out(void) {{ return 7; }}",
-            sparsity("in", rows_in),
-            sparsity("out", rows_out),
+            sparsity("in", shapes_in),
+            sparsity("out", shapes_out),
             f"int {symbol}_work(wbk_int* sz_arg, wbk_int* sz_res, wbk_int* sz_iw, wbk_int* sz_w) {{",
-            "  if (sz_arg) *sz_arg = 7; if (sz_res) *sz_res = 7; if (sz_iw) *sz_iw = 0; if (sz_w) *sz_w = 0; return 0;",
+            "  if (sz_arg) *sz_arg = 3; if (sz_res) *sz_res = 7; if (sz_iw) *sz_iw = 0; if (sz_w) *sz_w = 0; return 0;",
             "}",
             f"int {symbol}_checkout(void) {{ return 0; }}",
             f"void {symbol}_release(int mem) {{ (void)mem; }}",
@@ -320,19 +371,15 @@ def kernel_source(symbol: str, segments: int, twist: bool, n: int, lift, drag, r
     )
 
 
-def kernel_function(symbol: str, segments: int, twist: bool, n: int, lift, drag, rho: float, *, cache_dir=None) -> tuple[_ca.Function, str]:
+def kernel_function(symbol: str, plan: KernelPlan, lift, drag, rho: float, *, cache_dir=None) -> tuple[_ca.Function, str]:
     """The compiled kernel as a CasADi external Function, and its C source (to link into a chunk library).
 
     Raises :class:`~workbench.errors.CompilationError` when it cannot be built or loaded.
     """
-    from workbench.compiled import compile_source
-
-    source = kernel_source(symbol, segments, twist, n, lift, drag, rho)
+    source = kernel_source(symbol, plan, lift, drag, rho)
     library = compile_source(source, symbol, flags=KERNEL_FLAGS, libs=KERNEL_LIBS, cache_dir=cache_dir)
     try:
         function = _ca.external(symbol, str(library))
     except RuntimeError as e:
-        from workbench.errors import CompilationError
-
         raise CompilationError(f"could not load the feather kernel {library}: {str(e).strip().splitlines()[-1]}") from None
     return function, source

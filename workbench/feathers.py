@@ -817,25 +817,16 @@ class FeatherModel:
 
         The same equations as the mapped SX kernel, to about 1e-15; for the
         compiled step only (an external function: no derivatives, and the
-        interpreter would need the compiled kernel anyway). Returns
-        ``(function, extra_sources)``, the second to link into the step's
-        library (:func:`workbench.compiled.compile_rollout`). Raises
+        interpreter would need the compiled kernel anyway). The kernel
+        gathers its inputs itself and the sums after it are one SX function,
+        so the MX glue around it is three calls. Returns ``(function,
+        extra_sources)``, the second to link into the step's library
+        (:func:`workbench.compiled.compile_rollout`). Raises
         :class:`~workbench.errors.CompilationError` where it cannot be built.
         """
         key = str(cache_dir)
         if key not in self._c_kernels:
-            from workbench import feather_kernel
-
-            sources = []
-
-            def kernel(twist, n):
-                tag = hashlib.sha256(repr((self.segments, twist, n, self.bird.lift.points, self.bird.drag.points, self.rho)).encode()).hexdigest()[:12]
-                symbol = f"wbk_feathers_{'twist' if twist else 'bend'}_{n}_{tag}"
-                f, source = feather_kernel.kernel_function(symbol, self.segments, twist, n, self.bird.lift, self.bird.drag, self.rho, cache_dir=cache_dir)
-                sources.append((source, feather_kernel.KERNEL_FLAGS, feather_kernel.KERNEL_LIBS))
-                return f
-
-            self._c_kernels[key] = (self._build_casadi(kernel), tuple(sources))
+            self._c_kernels[key] = self._build_c_casadi(cache_dir)
         return self._c_kernels[key]
 
     def _kernel_function(self, twist):
@@ -851,14 +842,20 @@ class FeatherModel:
         outs = [_ca.vertcat(*tip), _ca.vertcat(*F), _ca.vertcat(*M), _ca.vertcat(*load), _ca.vertcat(*spring), _ca.vertcat(*slope), backward]
         return _ca.Function("feather_load", [c_s, d_s, th_s, psi_s, u_s, w_s, wb_s], outs)
 
-    def _build_casadi(self, kernel=None):
-        """The MX function around the kernels; ``kernel(twist, n)`` gives the mapped kernel (default the SX one, mapped)."""
-        if kernel is None:
-            kernel = lambda twist, n: self._kernel_function(twist).map(n, "serial")  # noqa: E731
-        MX, tree, K = _ca.MX, self.skeleton.tree, self.segments
+    def _kinds(self):
+        """The two kinds of feathers, each one kernel: ``(twist, groups, count)``, twisting first."""
+        out = []
+        for twist in (True, False):
+            gs = [g for g in self.groups if g.twist == twist]
+            if gs:
+                out.append((twist, gs, sum(g.count for g in gs)))
+        return out
+
+    def _kinematics_function(self):
+        """SX: ``(q, v, wind) -> (per carrying body u, w, wind in its frame (9 each), the wings' spreads)``, and the bodies' slots."""
+        tree = self.skeleton.tree
         bodies = sorted({g.body for g in self.groups})
         slot = {b: 9 * i for i, b in enumerate(bodies)}
-        # Link kinematics (SX): per carrying body u, w, wind in its frame; the wings' spreads.
         q_s, v_s, w_s = _ca.SX.sym("q", tree.nq), _ca.SX.sym("v", tree.nv), _ca.SX.sym("wind", 3)
         R, _, twists, spreads = self._kinematics(q_s, v_s, w_s)
         kin_out = []
@@ -866,44 +863,27 @@ class FeatherModel:
             u, w = twists[b]
             kin_out += [u, w, mm(R[b].T, w_s)]
         kin_fn = _ca.Function("feather_kinematics", [q_s, v_s, w_s], [_ca.vertcat(*kin_out), _ca.vertcat(spreads["left"], spreads["right"])])
+        return kin_fn, slot
 
-        Q, V, S, X, W = MX.sym("q", tree.nq), MX.sym("v", tree.nv), MX.sym("s"), MX.sym("f", self.n_states), MX.sym("wind", 3)
-        kin, spread = kin_fn(Q, V, W)
-        drives = _ca.vertcat(spread, S)  # left, right, tail
-        row_keys = list(self._rows)
-
-        # One mapped kernel call per kind (twisting primaries, the rest): a loop in C.
-        kinds = []
-        for twist in (True, False):
-            gs = [g for g in self.groups if g.twist == twist]
-            if not gs:
-                continue
-            n = sum(g.count for g in gs)
-            per = lambda f: [f(g) for g in gs for _ in range(g.count)]  # noqa: E731
-            C = _ca.DM(_numpy.concatenate([g.consts for g in gs]).T)
-            D = _ca.reshape(drives[per(lambda g: 2 if g.row == "rectrices" else _SIDES.index(g.side))], 1, n)
-            theta_idx = _numpy.concatenate([g.bend_idx for g in gs]).T  # (K, n)
-            TH = _ca.reshape(X[theta_idx.ravel(order="F").tolist()], K, n)
-            PSI = _ca.reshape(X[_numpy.concatenate([g.twist_idx for g in gs]).tolist()], 1, n) if twist else MX.zeros(1, n)
-            kin_cols = [_ca.reshape(kin[[slot[b] + off + i for b in per(lambda g: g.body) for i in range(3)]], 3, n) for off in (0, 3, 6)]
-            outs = kernel(twist, n)(C, D, TH, PSI, *kin_cols)
-            kinds.append((twist, gs, n, outs))
-
-        # The overlap scale of each row from its feathers' tips (§4.4, Figure 7): one SX function.
+    def _scale_function(self, kinds):
+        """SX: the overlap scale of each row (§4.4, Figure 7) from the kinds' tips (3, n)."""
         tip_syms, tips = [], {}
-        for _, gs, n, _ in kinds:
+        for _, gs, n in kinds:
             T = _ca.SX.sym("tips", 3, n)
             tip_syms.append(T)
             start = 0
             for g in gs:
                 tips[g.name] = T[:, start : start + g.count].T
                 start += g.count
-        scale_fn = _ca.Function("overlap_scales", tip_syms, [_ca.vertcat(*[self._row_scale(key, tips) for key in row_keys])])
-        scales = scale_fn(*[outs[0] for _, _, _, outs in kinds])
+        return _ca.Function("overlap_scales", tip_syms, [_ca.vertcat(*[self._row_scale(key, tips) for key in self._rows])])
 
+    def _assemble(self, kinds, outs, scales):
+        """The kernels' unscaled outputs scaled by their rows' overlap, summed per link, rates in state order (MX or SX)."""
+        tree = self.skeleton.tree
+        row_keys = list(self._rows)
         F_parts, M_parts, rate_parts, stiffness_parts, rate_index, owners = [], [], [], [], [], []
         backward_sq = []
-        for twist, gs, n, (_, Fu, Mu, load, spring, slope, backward) in kinds:
+        for (twist, gs, n), (_, Fu, Mu, load, spring, slope, backward) in zip(kinds, outs):
             backward_sq.append(_ca.mmax(backward * backward))
             per = [g for g in gs for _ in range(g.count)]
             scale = _ca.reshape(scales[[row_keys.index(self._row_of(g)) for g in per]], 1, n)
@@ -923,13 +903,82 @@ class FeatherModel:
         order = _numpy.argsort(_numpy.concatenate(rate_index)).tolist()
         rates = _ca.vertcat(*rate_parts)[order]
         stiffness = _ca.vertcat(*stiffness_parts)[order]
+        return f_ext, rates, stiffness, _ca.mmax(_ca.vertcat(*backward_sq))
+
+    def _wrapped(self, Q, V, S, X, W, outputs):
         return _ca.Function(
             "feather_wrenches",
             [Q, V, S, X, W],
-            [f_ext, rates, stiffness, _ca.mmax(_ca.vertcat(*backward_sq))],
+            list(outputs),
             ["q", "v", "tail_spread", "feather_state", "wind_w"],
             ["f_ext", "feather_rate", "feather_stiffness", "backward_speed_sq_max"],
         )
+
+    def _symbols(self):
+        tree, MX = self.skeleton.tree, _ca.MX
+        return MX.sym("q", tree.nq), MX.sym("v", tree.nv), MX.sym("s"), MX.sym("f", self.n_states), MX.sym("wind", 3)
+
+    def _build_casadi(self):
+        """The MX function around the SX kernel mapped over each kind's feathers (a loop in C)."""
+        MX, tree, K = _ca.MX, self.skeleton.tree, self.segments
+        kin_fn, slot = self._kinematics_function()
+        Q, V, S, X, W = self._symbols()
+        kin, spread = kin_fn(Q, V, W)
+        drives = _ca.vertcat(spread, S)  # left, right, tail
+        kinds, outs = self._kinds(), []
+        for twist, gs, n in kinds:
+            per = lambda f: [f(g) for g in gs for _ in range(g.count)]  # noqa: E731
+            C = _ca.DM(_numpy.concatenate([g.consts for g in gs]).T)
+            D = _ca.reshape(drives[per(lambda g: 2 if g.row == "rectrices" else _SIDES.index(g.side))], 1, n)
+            theta_idx = _numpy.concatenate([g.bend_idx for g in gs]).T  # (K, n)
+            TH = _ca.reshape(X[theta_idx.ravel(order="F").tolist()], K, n)
+            PSI = _ca.reshape(X[_numpy.concatenate([g.twist_idx for g in gs]).tolist()], 1, n) if twist else MX.zeros(1, n)
+            kin_cols = [_ca.reshape(kin[[slot[b] + off + i for b in per(lambda g: g.body) for i in range(3)]], 3, n) for off in (0, 3, 6)]
+            outs.append(self._kernel_function(twist).map(n, "serial")(C, D, TH, PSI, *kin_cols))
+        scales = self._scale_function(kinds)(*[o[0] for o in outs])
+        return self._wrapped(Q, V, S, X, W, self._assemble(kinds, outs, scales))
+
+    def _kernel_plan(self, twist, gs, slot):
+        from workbench.feather_kernel import KernelPlan
+
+        per = lambda f: _numpy.array([f(g) for g in gs for _ in range(g.count)])  # noqa: E731
+        return KernelPlan(
+            segments=self.segments,
+            twist=twist,
+            consts=_numpy.concatenate([g.consts for g in gs]),
+            drive_index=per(lambda g: 2 if g.row == "rectrices" else _SIDES.index(g.side)),
+            kin_slot=per(lambda g: slot[g.body]),
+            theta_index=_numpy.concatenate([g.bend_idx for g in gs]),
+            psi_index=_numpy.concatenate([g.twist_idx for g in gs]) if twist else None,
+            n_kin=9 * len(slot),
+            n_states=self.n_states,
+        )
+
+    def _build_c_casadi(self, cache_dir):
+        """:meth:`_build_casadi` with the C kernels (:mod:`workbench.feather_kernel`) and the sums as one SX function."""
+        from workbench import feather_kernel
+
+        kin_fn, slot = self._kinematics_function()
+        Q, V, S, X, W = self._symbols()
+        kin, spread = kin_fn(Q, V, W)
+        drives = _ca.vertcat(spread, S)  # left, right, tail
+        kinds, outs, sources, sym_outs = self._kinds(), [], [], []
+        for twist, gs, n in kinds:
+            plan = self._kernel_plan(twist, gs, slot)
+            tag = hashlib.sha256(repr((plan.segments, twist, plan.consts.tolist(), plan.drive_index.tolist(), plan.kin_slot.tolist(), plan.theta_index.tolist(),
+                                       None if plan.psi_index is None else plan.psi_index.tolist(), plan.n_kin, plan.n_states,
+                                       self.bird.lift.points, self.bird.drag.points, self.rho)).encode()).hexdigest()[:12]
+            symbol = f"wbk_feathers_{'twist' if twist else 'bend'}_{n}_{tag}"
+            f, source = feather_kernel.kernel_function(symbol, plan, self.bird.lift, self.bird.drag, self.rho, cache_dir=cache_dir)
+            sources.append((source, feather_kernel.KERNEL_FLAGS, feather_kernel.KERNEL_LIBS))
+            outs.append(f(kin, drives, X))
+            sym_outs.append([_ca.SX.sym(f"o{i}", f.size_out(i)) for i in range(f.n_out())])
+        scales = self._scale_function(kinds)(*[o[0] for o in outs])
+        scale_s = _ca.SX.sym("scales", len(self._rows))
+        flat = [o for outs_k in sym_outs for o in outs_k]
+        sums = _ca.Function("feather_sums", [*flat, scale_s], list(self._assemble(kinds, sym_outs, scale_s)))
+        results = sums(*[o for outs_k in outs for o in outs_k], scales)
+        return self._wrapped(Q, V, S, X, W, results), tuple(sources)
 
     def geometry(self, q, tail_spread, feather_state) -> FeatherGeometry:
         """World-frame feather geometry at a state (numpy): segment corners, roots, tips, row areas."""
