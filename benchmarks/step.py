@@ -18,14 +18,16 @@ JSON: ``{"load_average_start": [1, 5, 15 min], "load_average_end": [...],
 "ratio_to_pinocchio", "numpy_step_us", "interpreted_step_us",
 "steps_per_beat", "beat_ms", "compile_s", "aerodynamics"}},
 "eagle_400_steps_ms": ...}``. ``step_us`` is the compiled step with the
-feathers (the default beat's rollout divided by its steps, best of
-``--repeat``).
+feathers (the default beat's rollout divided by its steps, fastest of
+``--repeat`` beats in each of :data:`ROUNDS` rounds alternating with
+Pinocchio's timing, which is the fastest of 5 x 5000 calls a round).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import tempfile
@@ -56,7 +58,11 @@ def best(fn, repeat=5):
     return min(times)
 
 
-def pinocchio_us(sk, x, repeat=3):
+ROUNDS = 3
+"""Alternations of the compiled step's and Pinocchio's timings per bird."""
+
+
+def pinocchio_us(sk, x, repeat=5):
     """µs per ``pinocchio.aba`` call from Python on the bird's tree (NaN without Pinocchio)."""
     try:
         import pinocchio as pin
@@ -67,7 +73,7 @@ def pinocchio_us(sk, x, repeat=3):
     q, v = x[:21].copy(), x[21:41].copy()
     tau = numpy.zeros(20)
     fext = [pin.Force.Zero() for _ in range(model.njoints)]
-    n = 20000
+    n = 5000
 
     def run():
         for _ in range(n):
@@ -76,7 +82,7 @@ def pinocchio_us(sk, x, repeat=3):
     return best(run, repeat) / n * 1e6
 
 
-def measure(name: str, cache: Path, repeat: int = 5) -> dict:
+def measure(name: str, cache: Path, repeat: int = 10) -> dict:
     """One bird's figures (µs per step on each evaluator, Pinocchio's ``aba``, their ratio)."""
     sk = build_skeleton(name)
     fm = build_feathers(sk.bird, sk)
@@ -88,8 +94,12 @@ def measure(name: str, cache: Path, repeat: int = 5) -> dict:
     npy = build(sk, feathers=fm, mode="numpy")
     x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
     steps = int(round(float(beat.duration) / comp.dt))
-    beat_s = best(lambda: comp.simulate(beat, x0), repeat)
-    pin_us = pinocchio_us(sk, x0)
+    comp.simulate(beat, x0)  # warm
+    # Alternate the two timings, fastest of each: on a shared machine both then see the same moments.
+    beat_s, pin_us = math.inf, math.inf
+    for _ in range(ROUNDS):
+        beat_s = min(beat_s, best(lambda: comp.simulate(beat, x0), repeat))
+        pin_us = min(pin_us, pinocchio_us(sk, x0))
     interp_s = best(lambda: interp.simulate(beat, x0, duration=50 * interp.dt), 3) / 50
     npy_s = best(lambda: npy.simulate(beat, x0, duration=10 * npy.dt), 2) / 10
     step_us = beat_s / steps * 1e6
@@ -118,7 +128,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     parser.add_argument("--birds", nargs="*", default=list(available_birds()))
-    parser.add_argument("--repeat", type=int, default=5, help="timed beats per bird; the fastest counts")
+    parser.add_argument("--repeat", type=int, default=10, help="timed beats per bird and round; the fastest counts")
     args = parser.parse_args(argv)
     cache = Path(os.environ.get("BENCH_CACHE") or tempfile.mkdtemp(prefix="workbench-bench-"))
     out = {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "birds": {}}
