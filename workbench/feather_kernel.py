@@ -287,7 +287,8 @@ def kernel_source(symbol: str, plan: KernelPlan, lift, drag, rho: float) -> str:
     ``_sparsity_in``, ``_sparsity_out``, ``_work``, ``_checkout``, ...)
     around one vectorized loop. The outputs are those of
     :meth:`workbench.feathers.FeatherModel._kernel_function` mapped over the
-    plan's feathers (dense, column-major, one feather a column); the inputs
+    plan's feathers, transposed (``(n, rows)``, dense, column-major: one
+    feather a row, so each column is one contiguous buffer); the inputs
     are gathered here, by the plan's index tables, into
     structure-of-arrays buffers padded to whole vectors (the padding repeats
     the last feather), and the outputs scattered back. The loop is there
@@ -330,8 +331,8 @@ def kernel_source(symbol: str, plan: KernelPlan, lift, drag, rho: float) -> str:
         body.append(f"  {'if' if i == 0 else 'else if'} (wbk_width == {lanes}) wbk_body_{lanes}{call}")
     outs = (("o_tip", 3), ("o_F", 3), ("o_M", 3), ("o_load", L), ("o_spring", L), ("o_slope", L))
     for r, (buf, rows) in enumerate(outs):
-        body.append(f"  if (res[{r}]) for (int i = 0; i < {n}; i++) for (int k = 0; k < {rows}; k++) res[{r}][{rows} * i + k] = {buf}[k][i];")
-    body.append(f"  if (res[6]) for (int i = 0; i < {n}; i++) res[6][i] = o_back[i];")
+        body.append(f"  if (res[{r}]) for (int k = 0; k < {rows}; k++) memcpy(res[{r}] + {n} * k, {buf}[k], {n} * sizeof(double));")
+    body.append(f"  if (res[6]) memcpy(res[6], o_back, {n} * sizeof(double));")
     body.append("  return 0;")
 
     pick = ["static int wbk_width = 0;", "static int wbk_pick_width(void) {", "  __builtin_cpu_init();"]
@@ -347,7 +348,7 @@ def kernel_source(symbol: str, plan: KernelPlan, lift, drag, rho: float) -> str:
         return "\n".join(arrays) + f"\nconst wbk_int* {symbol}_sparsity_{name}(wbk_int i) {{\n  switch (i) {{\n{cases}    default: return 0;\n  }}\n}}\n"
 
     shapes_in = ((plan.n_kin, 1), (3, 1), (plan.n_states, 1))
-    shapes_out = ((3, n), (3, n), (3, n), (L, n), (L, n), (L, n), (1, n))
+    shapes_out = ((n, 3), (n, 3), (n, 3), (n, L), (n, L), (n, L), (n, 1))  # one row a feather: the buffers' rows are its columns
     return "\n".join(
         [
             _HEADER,

@@ -972,11 +972,11 @@ class FeatherModel:
             f, source = feather_kernel.kernel_function(symbol, plan, self.bird.lift, self.bird.drag, self.rho, cache_dir=cache_dir)
             sources.append((source, feather_kernel.KERNEL_FLAGS, feather_kernel.KERNEL_LIBS))
             outs.append(f(kin, drives, X))
-            sym_outs.append([_ca.SX.sym(f"o{i}", f.size_out(i)) for i in range(f.n_out())])
-        scales = self._scale_function(kinds)(*[o[0] for o in outs])
+            sym_outs.append([_ca.SX.sym(f"o{i}", f.size_out(i)) for i in range(f.n_out())])  # (n, rows): the kernel's layout
+        scales = self._scale_function(kinds)(*[o[0].T for o in outs])
         scale_s = _ca.SX.sym("scales", len(self._rows))
         flat = [o for outs_k in sym_outs for o in outs_k]
-        sums = _ca.Function("feather_sums", [*flat, scale_s], list(self._assemble(kinds, sym_outs, scale_s)))
+        sums = _ca.Function("feather_sums", [*flat, scale_s], list(self._assemble(kinds, [[o.T for o in outs_k] for outs_k in sym_outs], scale_s)))
         results = sums(*[o for outs_k in outs for o in outs_k], scales)
         return self._wrapped(Q, V, S, X, W, results), tuple(sources)
 
