@@ -15,12 +15,16 @@ machine's load; the load average is printed beside them).
 
 JSON: ``{"load_average_start": [1, 5, 15 min], "load_average_end": [...],
 "cpus": n, "birds": {name: {"step_us", "pinocchio_aba_us",
-"ratio_to_pinocchio", "numpy_step_us", "interpreted_step_us",
+"ratio_to_pinocchio", "feather_kernel", "casadi_kernel_step_us",
+"casadi_kernel_ratio_to_pinocchio", "numpy_step_us", "interpreted_step_us",
 "steps_per_beat", "beat_ms", "compile_s", "aerodynamics"}},
 "eagle_400_steps_ms": ...}``. ``step_us`` is the compiled step with the
 feathers (the default beat's rollout divided by its steps, fastest of
 ``--repeat`` beats in each of :data:`ROUNDS` rounds alternating with
-Pinocchio's timing, which is the fastest of 5 x 5000 calls a round).
+Pinocchio's timing, which is the fastest of 5 x 5000 calls a round), with
+the hand-written C feather kernel (:mod:`workbench.feather_kernel`) where
+it compiles; ``casadi_kernel_step_us`` is the same step with the CasADi
+kernel (the step before issue 13's kernel), timed in the same rounds.
 """
 
 from __future__ import annotations
@@ -90,16 +94,19 @@ def measure(name: str, cache: Path, repeat: int = 10) -> dict:
     t = time.perf_counter()
     comp = build(sk, feathers=fm, mode="compiled", cache_dir=cache)
     compile_s = time.perf_counter() - t
+    casadi_kernel = build(sk, feathers=fm, mode="compiled", cache_dir=cache, feather_kernel="casadi")
     interp = build(sk, feathers=fm, mode="interpreted")
     npy = build(sk, feathers=fm, mode="numpy")
     x0 = comp.initial_state(angles=targets(beat, 0.0, sk.bird.limits).q)
     steps = int(round(float(beat.duration) / comp.dt))
     comp.simulate(beat, x0)  # warm
-    # Alternate the two timings, fastest of each: on a shared machine both then see the same moments.
-    beat_s, pin_us = math.inf, math.inf
+    casadi_kernel.simulate(beat, x0)
+    # Alternate the timings, fastest of each: on a shared machine they then see the same moments.
+    beat_s, casadi_beat_s, pin_us = math.inf, math.inf, math.inf
     for _ in range(ROUNDS):
         beat_s = min(beat_s, best(lambda: comp.simulate(beat, x0), repeat))
         pin_us = min(pin_us, pinocchio_us(sk, x0))
+        casadi_beat_s = min(casadi_beat_s, best(lambda: casadi_kernel.simulate(beat, x0), repeat))
     interp_s = best(lambda: interp.simulate(beat, x0, duration=50 * interp.dt), 3) / 50
     npy_s = best(lambda: npy.simulate(beat, x0, duration=10 * npy.dt), 2) / 10
     step_us = beat_s / steps * 1e6
@@ -109,6 +116,9 @@ def measure(name: str, cache: Path, repeat: int = 10) -> dict:
         "step_us": step_us,
         "pinocchio_aba_us": pin_us,
         "ratio_to_pinocchio": step_us / pin_us,
+        "feather_kernel": comp.feather_kernel,
+        "casadi_kernel_step_us": casadi_beat_s / steps * 1e6,
+        "casadi_kernel_ratio_to_pinocchio": casadi_beat_s / steps * 1e6 / pin_us,
         "numpy_step_us": npy_s * 1e6,
         "interpreted_step_us": interp_s * 1e6,
         "beat_ms": beat_s * 1e3,
@@ -135,13 +145,14 @@ def main(argv=None) -> int:
     if not args.json:
         print(f"load average at start: {out['load_average_start'][0]:.2f} on {out['cpus']} CPUs")
         print(f"{'bird':8s} {'steps/beat':>10s} {'numpy µs':>10s} {'interp µs':>10s} {'compiled µs':>12s} {'pin aba µs':>11s} "
-              f"{'ratio':>6s} {'beat ms':>8s} {'compile s':>9s}")
+              f"{'ratio':>6s} {'CasADi-kernel µs (ratio)':>25s} {'beat ms':>8s} {'compile s':>9s}")
     for name in args.birds:
         r = out["birds"][name] = measure(name, cache, args.repeat)
         if not args.json:
             print(f"{name}: aerodynamics {r['aerodynamics']}")
             print(f"{name:8s} {r['steps_per_beat']:10d} {r['numpy_step_us']:10.0f} {r['interpreted_step_us']:10.1f} "
-                  f"{r['step_us']:12.2f} {r['pinocchio_aba_us']:11.2f} {r['ratio_to_pinocchio']:6.2f} {r['beat_ms']:8.2f} {r['compile_s']:9.1f}")
+                  f"{r['step_us']:12.2f} {r['pinocchio_aba_us']:11.2f} {r['ratio_to_pinocchio']:6.2f} "
+                  f"{r['casadi_kernel_step_us']:17.2f} ({r['casadi_kernel_ratio_to_pinocchio']:4.2f}) {r['beat_ms']:8.2f} {r['compile_s']:9.1f}")
     out["eagle_400_steps_ms"] = eagle_400_steps_ms(cache)
     out["load_average_end"] = list(os.getloadavg())
     if args.json:

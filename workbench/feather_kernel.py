@@ -10,25 +10,33 @@ profile: the two mapped kernels 30 % of a step, sincos 11 %, atan 9 %).
 
 Here the same equations, in the same order of operations, are written as C
 for a whole kind of feathers at once (the twisting primaries, or the rest):
-one loop over the feathers, each iteration one feather with its ``K``
-segments unrolled, which gcc vectorizes (``#pragma omp simd``); ``sin``,
-``cos`` and ``atan`` are declared SIMD-callable, so they become glibc's
-vector math (libmvec, 2 lanes with SSE2: the baseline x86-64, no
-``-march``). The branches of the CasADi kernel's ``if_else``s are selects
-here too. libmvec's functions are within 4 ulp of libm's, not equal to them:
-the kernel agrees with the CasADi one to about 1e-15 relative (the tests
-hold it to 1e-12), and the rollouts with the numpy reference as before.
+one loop over the feathers, several feathers a vector (GCC's vector
+extensions), each feather's ``K`` segments unrolled; ``sin``, ``cos`` and
+``atan`` are glibc's vector math (libmvec). The loop is generated for 8, 4
+and 2 feathers a vector (AVX-512, AVX2 through ``#pragma GCC target``, and
+SSE2, the x86-64 baseline: no ``-march``, so a cached library runs on any
+x86-64), and the first call picks the widest the CPU has. The branches of
+the CasADi kernel's ``if_else``s are selects here too (every branch
+computed, as CasADi's SX does). libmvec's functions are within 4 ulp of
+libm's, not equal to them: the kernel agrees with the CasADi one to about
+1e-15 relative (the tests hold it to 1e-12 on every width), a beat's
+rollout to about 3e-14, and the rollouts with the numpy reference as before
+(1e-9). On one machine the results are the same run after run; another
+CPU may take another width and differ in the last bits.
 
-:func:`kernel_function` compiles the kernel as a CasADi external Function
-with the signature of ``_kernel_function(twist).map(n)``
-(``(consts, drive, theta, psi, u, w, wind_b) -> (tip, force, moment, load,
-spring, slope, backward)``, all ``(rows, n)``), so
-:meth:`workbench.feathers.FeatherModel.casadi_function` can use it in place
-of the mapped SX kernel; the chunk library of the step links the same
-object (:func:`workbench.compiled.compile_rollout`'s ``extra_sources``).
-Where gcc or libmvec is missing, building raises
-:class:`~workbench.errors.CompilationError` and the simulator keeps the
-CasADi kernel.
+The kernel gathers its own inputs (the feathers' constants and the index
+tables of their states, drives and links are built into the C source:
+:class:`KernelPlan`): ``(kin, drives, feather_state) -> (tip, force,
+moment, load, spring, slope, backward)``, the outputs of
+:meth:`workbench.feathers.FeatherModel._kernel_function` mapped over the
+kind's feathers, transposed (one feather a row). :func:`kernel_function`
+compiles it as a CasADi external Function for
+:meth:`workbench.feathers.FeatherModel.c_kernel_function`; the chunk
+library of the step links the same source
+(:func:`workbench.compiled.compile_rollout`'s ``extra_sources``). Where gcc,
+``immintrin.h`` or libmvec is missing (another CPU family, another C
+library), building raises :class:`~workbench.errors.CompilationError` and
+the simulator keeps the CasADi kernel.
 """
 
 from __future__ import annotations
