@@ -6,7 +6,11 @@ the 14 tree joints; the tail spread's first-order law; the feathers'
 aerodynamic wrenches on every link (§4.4, with the wind); articulated-body
 forward dynamics with gravity; then the integrator. The same equations run
 on numpy (:meth:`Simulator.step`, the readable reference) and, traced with
-CasADi, as a compiled ``mapaccum`` chunk (:mod:`workbench.compiled`).
+CasADi, as a compiled ``mapaccum`` chunk (:mod:`workbench.compiled`). In the
+compiled chunk the feathers' kernel is hand-written C vectorized across
+feathers (:mod:`workbench.feather_kernel`, equal to the traced one to about
+1e-15; ``feather_kernel="casadi"`` keeps the traced one, which the
+interpreter and the gradients always run).
 
 State layout
 ------------
@@ -923,6 +927,10 @@ def build(bird, **options) -> Simulator:
     (default True with semi-implicit Euler, False, the paper's explicit PD, with RK4),
     ``dt`` (default the bird's Table 2 step), ``mode`` (``"auto"``,
     ``"compiled"``, ``"interpreted"``, ``"numpy"``), ``chunk``, ``gravity``,
-    ``cache_dir``, ``bound``.
+    ``cache_dir``, ``bound``, ``feather_kernel`` (``"auto"``: the compiled
+    step runs the hand-written, vectorized C feather kernel,
+    :mod:`workbench.feather_kernel`, where it compiles, else CasADi's;
+    ``"c"``: that kernel or :class:`CompilationError`; ``"casadi"``: the
+    mapped SX kernel, the interpreter's).
     """
     return Simulator(bird, **options)
