@@ -107,6 +107,13 @@ log = logging.getLogger(__name__)
 
 INTEGRATORS = ("semi_implicit_euler", "rk4")
 
+#: Compiler flags of the step's library when it links the C feather kernel. ``-O2``
+#: rather than :data:`workbench.compiled.DEFAULT_FLAGS`' ``-O1``: with the kernel
+#: out of it, the step's C is MX glue with loops over the 170-218 feather
+#: states, which ``-O2`` vectorizes (eagle 10.6-11.3 -> 9.7-10.7 µs a step,
+#: the same bits; gcc 12 took 14 s instead of 8 on a loaded machine, once).
+C_KERNEL_STEP_FLAGS = ("-O2", "-fno-math-errno", "-ffp-contract=off")
+
 #: Entries of one beat's parameter vector (``WingbeatParams.to_vector()``, asymmetric form).
 N_BEAT = len(WingbeatParams.names(False))
 
@@ -477,8 +484,9 @@ class Simulator:
         """The compiled step with the hand-written feather kernel linked in (:mod:`workbench.feather_kernel`)."""
         aero, sources = self.feathers.c_kernel_function(cache_dir)
         return compile_rollout(
-            self.casadi_step(feathers_function=aero), chunk, name + "_ck", cache_key=self.cache_key, mode="compiled", dt=self.dt, cache_dir=cache_dir, extra_sources=sources
-        )
+            self.casadi_step(feathers_function=aero), chunk, name + "_ck", cache_key=self.cache_key, mode="compiled", dt=self.dt,
+            cache_dir=cache_dir, extra_sources=sources, flags=C_KERNEL_STEP_FLAGS,
+        )  # fmt: skip
 
     def __repr__(self):
         return f"Simulator({self.bird.name!r}, {self.integrator}, stable_pd={self.stable_pd}, dt={self.dt:g}, mode={self.mode!r})"
