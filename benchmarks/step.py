@@ -5,6 +5,7 @@ Printed figures, not a timed test (DESIGN.md)::
     python benchmarks/step.py            # a table
     python benchmarks/step.py --json     # one JSON object (issue 13's yardstick)
     python benchmarks/step.py --birds eagle --repeat 9
+    python benchmarks/step.py --json --clock cpu   # thread CPU time: on a machine other jobs load
 
 Pinocchio (``pip install pin``) runs ``aba`` on the same tree
 (``to_pinocchio`` imported from tests/test_dynamics.py) with the same
@@ -14,7 +15,7 @@ is what to compare between runs (timings move by tens of percent with the
 machine's load; the load average is printed beside them).
 
 JSON: ``{"load_average_start": [1, 5, 15 min], "load_average_end": [...],
-"cpus": n, "birds": {name: {"step_us", "pinocchio_aba_us",
+"cpus": n, "clock": "wall" or "cpu", "birds": {name: {"step_us", "pinocchio_aba_us",
 "ratio_to_pinocchio", "feather_kernel", "casadi_kernel_step_us",
 "casadi_kernel_ratio_to_pinocchio", "numpy_step_us", "interpreted_step_us",
 "steps_per_beat", "beat_ms", "compile_s", "aerodynamics"}},
@@ -52,13 +53,19 @@ from workbench.wingbeat import targets  # noqa: E402
 from test_dynamics import to_pinocchio  # noqa: E402
 
 
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+"""``--clock``: wall time, or this thread's CPU time (what a step costs when other jobs share the cores)."""
+
+_clock = CLOCKS["wall"]
+
+
 def best(fn, repeat=5):
     """The fastest of ``repeat`` timed calls of ``fn`` (s): the least disturbed by other jobs."""
     times = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = _clock()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(_clock() - t)
     return min(times)
 
 
@@ -139,9 +146,12 @@ def main(argv=None) -> int:
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of a table")
     parser.add_argument("--birds", nargs="*", default=list(available_birds()))
     parser.add_argument("--repeat", type=int, default=10, help="timed beats per bird and round; the fastest counts")
+    parser.add_argument("--clock", choices=sorted(CLOCKS), default="wall", help="wall time (default) or the thread's CPU time (on a loaded machine)")
     args = parser.parse_args(argv)
+    global _clock
+    _clock = CLOCKS[args.clock]
     cache = Path(os.environ.get("BENCH_CACHE") or tempfile.mkdtemp(prefix="workbench-bench-"))
-    out = {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "birds": {}}
+    out = {"load_average_start": list(os.getloadavg()), "cpus": os.cpu_count(), "clock": args.clock, "birds": {}}
     if not args.json:
         print(f"load average at start: {out['load_average_start'][0]:.2f} on {out['cpus']} CPUs")
         print(f"{'bird':8s} {'steps/beat':>10s} {'numpy µs':>10s} {'interp µs':>10s} {'compiled µs':>12s} {'pin aba µs':>11s} "
