@@ -490,7 +490,8 @@ def synthesize(
             "scenario": scenario.name,
             "scenario_file": _file_hash(scenario.source),
             "settings": settings.fingerprint(),
-            "simulator": sim.cache_key,
+            # The C feather kernel's last bits differ from the traced one's: a run resumes on the kernel it began with.
+            "simulator": sim.cache_key + ("|feather_kernel=c" if getattr(sim, "feather_kernel", "casadi") == "c" else ""),
         },
         sort_keys=True,
     )
