@@ -151,3 +151,14 @@ def test_kernel_source_refuses_a_plan_that_does_not_fit():
     bad = feather_kernel.KernelPlan(**{**plan.__dict__, "consts": plan.consts[:, :-1]})
     with pytest.raises(ValueError, match="constants of shape"):
         feather_kernel.kernel_source("wbk_bad", bad, sk.bird.lift, sk.bird.drag, fm.rho)
+
+
+def test_a_checkpoint_resumes_only_on_the_kernel_it_was_written_with(cache, tmp_path):
+    from workbench import synthesis
+
+    traced = build("eagle", mode="compiled", cache_dir=cache, feather_kernel="casadi")
+    synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, simulator=traced)
+    with pytest.raises(synthesis.CheckpointError, match="simulator"):
+        synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=build("eagle", mode="compiled", cache_dir=cache))
+    again = synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=traced)
+    assert again.beats
