@@ -535,7 +535,6 @@ class NoFeathers:
         self.skeleton = skeleton
         self.n_bodies = skeleton.tree.n_bodies
         self._casadi = None
-        self._c_kernels = {}  # cache_dir -> (casadi Function with the C kernels, their sources)
 
     def __repr__(self) -> str:
         return f"{type(self).__name__}({self.skeleton.bird.name!r})"
@@ -920,7 +919,7 @@ class FeatherModel:
 
     def _build_casadi(self):
         """The MX function around the SX kernel mapped over each kind's feathers (a loop in C)."""
-        MX, tree, K = _ca.MX, self.skeleton.tree, self.segments
+        MX, K = _ca.MX, self.segments
         kin_fn, slot = self._kinematics_function()
         Q, V, S, X, W = self._symbols()
         kin, spread = kin_fn(Q, V, W)
