@@ -59,7 +59,8 @@ import zipfile
 
 from workbench.grading import sandbox
 from workbench.grading.sandbox import Limits, SandboxUnavailable
-from workbench.grading.worker import MARKER, SETUP_TAG
+from workbench.grading import referee as referee_module
+from workbench.grading.worker import MARKER, RECORD_ENV, SETUP_TAG
 
 __all__ = ["DEFAULT_TIMEOUT", "Limits", "Question", "Result", "SandboxUnavailable", "check_sandbox", "grade", "questions_of", "submissions_in", "write_report"]
 
@@ -73,10 +74,11 @@ DEFAULT_TIMEOUT = 10.0
 STARTUP_ALLOWANCE = 90.0
 
 SETUP_SOURCE = """\
-# Added by workbench.grading for grading only: a time limit for every cell and every test.
+# Added by workbench.grading for grading only: a time limit for every cell and every test, and a record of the tests' calls.
+import os as _workbench_os
 from workbench.grading.kernel import install_time_limits as _workbench_time_limits
-_workbench_time_limits({seconds!r})
-del _workbench_time_limits"""
+_workbench_time_limits({seconds!r}, record_to=_workbench_os.environ.get({record_env!r}))
+del _workbench_time_limits, _workbench_os"""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -124,6 +126,16 @@ def questions_of(autograder: str | os.PathLike) -> list[Question]:
     return questions
 
 
+def _check_records_calls(autograder: pathlib.Path) -> None:
+    """ValueError unless the zip's copy of ``workbench`` records the tests' calls (zips built before the referee do not)."""
+    with zipfile.ZipFile(autograder) as zf:
+        if "files/workbench/grading/record.py" not in zf.namelist():
+            raise ValueError(
+                f"{autograder} was built by an older workbench, whose kernel does not record the tests' calls for the referee: "
+                "rebuild it (python -m workbench.grading build NAME)"
+            )
+
+
 # --- preparing a submission -------------------------------------------------------------
 
 
@@ -163,7 +175,7 @@ def _prepare(nb, seconds: float):
     """The copy of the notebook to grade: the time-limit cell on top, the standard kernel."""
     import nbformat
 
-    setup = nbformat.v4.new_code_cell(SETUP_SOURCE.format(seconds=float(seconds)))
+    setup = nbformat.v4.new_code_cell(SETUP_SOURCE.format(seconds=float(seconds), record_env=RECORD_ENV))
     setup.metadata["tags"] = [SETUP_TAG]
     nb.cells.insert(0, setup)
     # A submission may name a kernel this machine lacks; grade it with the standard one.
@@ -197,8 +209,8 @@ class _Runner:
         self.limits = limits
         self.bwrap = sandbox.find_bwrap() if sandboxed else None
 
-    def _command(self, job_dir: pathlib.Path, limits: Limits) -> tuple[list[str], dict | None]:
-        worker = [sys.executable, "-m", "workbench.grading.worker"]
+    def _command(self, job_dir: pathlib.Path, limits: Limits, module: str) -> tuple[list[str], dict | None]:
+        worker = [sys.executable, "-m", module]
         if not self.sandboxed:
             return worker, dict(os.environ, PYTHONWARNINGS="ignore", MPLBACKEND="Agg")
         command = sandbox.sandbox_command(
@@ -214,22 +226,45 @@ class _Runner:
             inside, out = str(job_dir), str(job_dir / "out")
         return {"submission": f"{inside}/submission/{notebook}", "autograder": f"{inside}/autograder.zip", "output_dir": out}
 
-    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float):
-        """Grade one prepared job; ``(state, answer, detail)``, state "done", "timeout", "output-limit" or "died"."""
+    def _start(self, module: str, job_dir: pathlib.Path, stdin: bytes, wall_seconds: float, marker: str):
+        """Run ``python -m module`` on ``stdin``; ``(state, answer, detail)`` read from its ``marker`` line."""
         limits = self.limits or Limits(cpu_seconds=wall_seconds)
-        command, env = self._command(job_dir, limits)
-        line = (json.dumps(self.job(job_dir, notebook)) + "\n").encode("utf-8")
-        finished = sandbox.run(command, line, wall_seconds, limits, env=env, sandboxed=self.sandboxed)
+        command, env = self._command(job_dir, limits, module)
+        finished = sandbox.run(command, stdin, wall_seconds, limits, env=env, sandboxed=self.sandboxed)
         if finished.state != "exited":
             return finished.state, None, ""
         for raw in reversed(finished.stdout.decode("utf-8", errors="replace").splitlines()):
-            if raw.startswith(MARKER):
+            if raw.startswith(marker):
                 try:
-                    return "done", json.loads(raw[len(MARKER) :]), ""
-                except json.JSONDecodeError:
+                    answer = json.loads(raw[len(marker) :])
+                except (json.JSONDecodeError, RecursionError):
                     break
+                if isinstance(answer, dict):
+                    return "done", answer, ""
+                break
         bwrap_lines = [line for line in finished.stderr_tail.splitlines() if line.startswith(("bwrap:", "setpriv:", "prlimit:"))]
         return "died", None, (bwrap_lines[-1] if bwrap_lines else f"exit code {finished.returncode}")
+
+    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float):
+        """Run one prepared job's notebook and tests in the student's sandbox; ``(state, answer, detail)``.
+
+        ``state`` is "done", "timeout", "output-limit" or "died"; ``answer``
+        the worker's (untrusted) data: the record of the tests' calls and
+        what happened in the cells.
+        """
+        line = (json.dumps(self.job(job_dir, notebook)) + "\n").encode("utf-8")
+        return self._start("workbench.grading.worker", job_dir, line, wall_seconds, MARKER)
+
+    def referee(self, autograder: pathlib.Path, record: list, timeout: float, wall_seconds: float):
+        """Score ``record`` with the autograder's tests in a sandbox of its own, where no student code runs."""
+        with tempfile.TemporaryDirectory(prefix="workbench-referee-") as tmp:
+            job_dir = pathlib.Path(tmp)
+            shutil.copyfile(autograder, job_dir / "autograder.zip")
+            job_dir.chmod(0o755)
+            (job_dir / "autograder.zip").chmod(0o644)
+            inside = sandbox.JOB_DIR if self.sandboxed else str(job_dir)
+            job = {"autograder": f"{inside}/autograder.zip", "record": record, "timeout": timeout}
+            return self._start("workbench.grading.referee", job_dir, json.dumps(job).encode("utf-8"), wall_seconds, referee_module.MARKER)
 
 
 def check_sandbox(sandboxed: bool = True) -> None:
@@ -328,10 +363,18 @@ def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout,
         status, note = _failure_note(state, answer, detail, wall, getattr(runner, "limits", None))
         return finish(Result(student, path, zeros, status, note))
 
+    record = answer.get("record")
+    referee_wall = STARTUP_ALLOWANCE + timeout * sum(q.tests for q in questions)
+    state, verdict, detail = runner.referee(autograder, record if isinstance(record, list) else [], timeout, referee_wall)
+    if state != "done" or not verdict.get("ok"):
+        why = verdict.get("error") if state == "done" else (detail or state)
+        return finish(Result(student, path, zeros, "error", f"the referee could not score this notebook's record ({str(why)[:300]}): 0 on every question"))
+
     scores, outputs = dict(zeros), {}
-    for test in (answer.get("results") or {}).get("tests", []):
+    possible = {q.name: q.points for q in questions}
+    for test in verdict.get("tests", []):
         if test.get("name") in scores:
-            scores[test["name"]] = float(test.get("score") or 0.0)
+            scores[test["name"]] = min(float(test.get("score") or 0.0), possible[test["name"]])
             outputs[test["name"]] = str(test.get("output", ""))
     result = Result(
         student,
@@ -339,13 +382,22 @@ def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout,
         scores,
         "graded",
         outputs=outputs,
-        cell_errors=[str(e) for e in answer.get("cell_errors", [])],
-        cells_stopped=int(answer.get("cells_stopped", 0)),
-        cells_raised=int(answer.get("cells_raised", 0)),
-        processes_killed=int(answer.get("processes_killed", 0)),
+        cell_errors=[str(e)[:1000] for e in _list(answer.get("cell_errors"))[:200]],
+        cells_stopped=_count(answer.get("cells_stopped")),
+        cells_raised=_count(answer.get("cells_raised")),
+        processes_killed=_count(answer.get("processes_killed")),
     )
     result.note = _cells_note(result, timeout)
     return finish(result)
+
+
+def _list(value) -> list:
+    return value if isinstance(value, list) else []
+
+
+def _count(value) -> int:
+    """A count from the student's sandbox: an int >= 0, else 0 (it is data, not trusted)."""
+    return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 
 # --- the batch ----------------------------------------------------------------------------
@@ -421,6 +473,7 @@ def grade(
     check_sandbox(sandboxed=not unsafe_no_sandbox)
     autograder = pathlib.Path(autograder).resolve()
     questions = questions_of(autograder)
+    _check_records_calls(autograder)
     local, lock, slots = threading.local(), threading.Lock(), iter(range(sandbox.MAX_SLOTS))
 
     def task(path):

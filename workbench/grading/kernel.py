@@ -161,6 +161,7 @@ class _Limits:
     fired: bool = False  # the timer has stopped ``what`` once already
     deadline: float | None = None  # time.monotonic() at which ``what`` runs out; None when disarmed
     killed: list[str] = []  # processes the watchdog killed since ``what`` was armed
+    record_to: str | None = None  # the file each test case's record is appended to (workbench.grading.record)
     wake = threading.Condition()
 
     @classmethod
@@ -238,7 +239,12 @@ def _timed_call_func(self, global_environment):
     cell_left = _Limits.disarm()
     _Limits.arm(getattr(self.test_func, "__name__", "this test"))
     try:
-        self.test_func(**kwargs)
+        if _Limits.record_to is None:
+            self.test_func(**kwargs)
+        else:
+            from workbench.grading.record import record_test
+
+            record_test(self, kwargs, _Limits.record_to)
     finally:
         _Limits.disarm()
         if cell_what is not None:  # give the surrounding cell back the time it had left
@@ -268,12 +274,16 @@ def _after_cell(result=None):
         print(f"{LEFTOVER_MARKER} this cell left {_processes(left)} running: killed when the cell ended", file=sys.stderr, flush=True)
 
 
-def install_time_limits(seconds: float) -> None:
+def install_time_limits(seconds: float, record_to: str | None = None) -> None:
     """Limit every later cell and every test case of this kernel to ``seconds``.
+
+    With ``record_to``, every test case also appends the record of its calls
+    of the notebook's functions to that file (:mod:`workbench.grading.record`),
+    for the referee that scores them outside this process.
 
     Call once, from a cell of the kernel that runs the submission (it needs
     IPython's cell events and the main thread, where signals are delivered).
-    Calling it again only changes the limit.
+    Calling it again only changes the limit and the record file.
     """
     from IPython import get_ipython
     from otter.test_files.exception_test import test_case
@@ -282,6 +292,7 @@ def install_time_limits(seconds: float) -> None:
     if not seconds > 0:
         raise ValueError(f"seconds must be > 0, got {seconds!r}")
     _Limits.seconds = seconds
+    _Limits.record_to = None if record_to is None else str(record_to)
     if getattr(test_case.call_func, "__name__", "") != "_timed_call_func":
         signal.signal(signal.SIGALRM, _on_alarm)
         _become_subreaper()

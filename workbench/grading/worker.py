@@ -10,14 +10,21 @@ line::
 
 and answers each with one line on standard output, ``MARKER`` then JSON::
 
-    {"ok": true, "results": {...}, "cell_errors": [...], "cells_stopped": N,
-     "cells_raised": N, "processes_killed": N}       otter's results.json, and what went wrong in cells
+    {"ok": true, "record": [...], "cell_errors": [...], "cells_stopped": N,
+     "cells_raised": N, "processes_killed": N}       the tests' calls, and what went wrong in cells
     {"ok": false, "error": "..."}                    otter failed; why
+
+``record`` is what the kernel wrote while otter ran the tests there: per
+test case, the calls of the notebook's functions with their arguments and
+results, as plain data (:mod:`workbench.grading.record`). The scores otter
+computes in the kernel are not sent: the referee
+(:mod:`workbench.grading.referee`) scores the record outside the sandbox.
 
 Everything else the worker and its kernels print goes to standard error.
 The grader owns the time limit: it kills the sandbox of a job that runs too
-long. Results come back as JSON on the pipe, never as a file or a pickle
-the grader would load: the sandbox's files are the student's.
+long. Everything here runs beside the student's code and is trusted for
+nothing: the answer is only data, read as JSON with a size limit, never a
+file or a pickle the grader would load.
 """
 
 from __future__ import annotations
@@ -31,6 +38,9 @@ import sys
 from workbench.grading.kernel import LEFTOVER_MARKER
 
 MARKER = "@@workbench-grading@@ "
+
+#: The environment variable naming the record file, for the grader's setup cell in the kernel.
+RECORD_ENV = "WORKBENCH_GRADING_RECORD"
 
 #: Tag of the time-limit cell the grader puts on top of each submission.
 SETUP_TAG = "workbench_grading_setup"
@@ -132,6 +142,25 @@ def cap_cell_outputs() -> None:
     NotebookClient.output = _capped_output
 
 
+#: Characters of the record file sent back, at most (the grader reads at most 16 MiB of the answer).
+RECORD_CHARS = 12 << 20
+
+
+def read_record(path: pathlib.Path) -> list:
+    """The test records the kernel wrote (one JSON line per test case run); lines that do not parse are dropped."""
+    if not path.is_file():
+        return []
+    with open(path, encoding="utf-8", errors="replace") as f:
+        text = f.read(RECORD_CHARS)
+    record = []
+    for line in text.splitlines():
+        try:
+            record.append(json.loads(line))
+        except (json.JSONDecodeError, RecursionError):
+            continue  # a line cut at the size limit, or one the notebook wrote
+    return record
+
+
 def main() -> int:
     # Answers go to a private copy of stdout; fd 1 itself (inherited by the
     # kernels otter starts) and sys.stdout point to stderr from here on.
@@ -154,10 +183,12 @@ def main() -> int:
             job = json.loads(line)
             output_dir = pathlib.Path(job["output_dir"])
             output_dir.mkdir(parents=True, exist_ok=True)
+            record_file = output_dir / "record.jsonl"
+            record_file.unlink(missing_ok=True)
+            os.environ[RECORD_ENV] = str(record_file)  # the kernels otter starts inherit it (the grader's setup cell reads it)
             results = otter.run.main(job["submission"], autograder=job["autograder"], output_dir=str(output_dir), no_logo=True)
             executed = getattr(results, "notebook", None)
-            report = json.loads((output_dir / "results.json").read_text(encoding="utf-8"))
-            answer = {"ok": True, "results": report, "cell_errors": cell_errors(executed), **cell_counts(executed)}
+            answer = {"ok": True, "record": read_record(record_file), "cell_errors": cell_errors(executed), **cell_counts(executed)}
         except BaseException as err:  # noqa: BLE001 -- a submission must never end the worker
             message = " ".join(str(err).split()) or type(err).__name__
             answer = {"ok": False, "error": f"{type(err).__name__}: {message[:500]}"}
