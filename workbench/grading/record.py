@@ -78,15 +78,14 @@ class Recorder:
             call_kwargs = {k: wrap_arg(v, k) for k, v in kwargs.items()}
             before = {i: numpy.array(a, copy=True) for i, a in enumerate(args) if isinstance(a, numpy.ndarray)}
             call = {"name": name, "key": key, "callbacks": callbacks}
+            changed = lambda: {str(i): encode(args[i]) for i, old in before.items() if not numpy.array_equal(old, args[i], equal_nan=True)}
             try:
                 out = func(*call_args, **call_kwargs)
             except BaseException as err:
-                call["raised"] = _error(err)
+                call["raised"], call["after"] = _error(err), changed()
                 self._add(call)
                 raise
-            call["returned"] = encode(out)
-            changed = {str(i): encode(args[i]) for i, old in before.items() if not numpy.array_equal(old, args[i], equal_nan=True)}
-            call["after"] = changed
+            call["returned"], call["after"] = encode(out), changed()
             self._add(call)
             return out
 

@@ -106,9 +106,9 @@ class Replay:
             raise self._missing(key)
         call = queue.popleft()
         self._call_back(call.get("callbacks") or [], args, kwargs)
+        self._write_back(call.get("after") or {}, args)
         if "raised" in call:
             raise _exception(call["raised"])
-        self._write_back(call.get("after") or {}, args)
         return decode(call.get("returned"))
 
     @staticmethod
