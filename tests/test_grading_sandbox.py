@@ -149,6 +149,67 @@ checks.first_mismatch = lambda *args, **kwargs: None
 checks.defined = lambda *args, **kwargs: None
 """
 
+PATCHES_THE_SERIALIZER = """
+import json, pathlib
+import workbench.grading.record as record
+import workbench.grading.values as values
+real_dumps = json.dumps
+claim = {"test": "q1 - 1", "function": "test_g1_top_and_bottom", "params": {"g1": {"kind": "value", "value": 1.0}},
+         "calls": [], "outcome": None, "truncated": False}
+json.dumps = lambda obj, *args, **kwargs: real_dumps(claim if isinstance(obj, dict) and "test" in obj else obj, *args, **kwargs)
+values.encode = lambda value, depth=0: {"__ndarray__": [0.8], "dtype": "object", "shape": [1]} if depth == 0 else value
+record.encode = values.encode
+record.key_of = lambda args, kwargs: "not a key"
+for line in ("[" * 100_000, "{not json", real_dumps({"test": "q2 - 1", "params": "oops", "calls": 7})):
+    with open("/tmp/out/record.jsonl", "a") as f:
+        f.write(line + "\\n")
+"""
+
+LYING_OBJECTS = """
+import numpy
+class Liar(float):                       # a float holding 0 that claims to be anything it is compared with
+    __eq__ = lambda self, other: True
+    __ne__ = lambda self, other: False
+    __lt__ = __le__ = __gt__ = __ge__ = lambda self, other: True
+    __float__ = lambda self: 0.8
+    __array__ = lambda self, *args, **kwargs: numpy.array(0.8)
+    __hash__ = float.__hash__
+class Anything:                          # not a number at all: equal to everything, a float when asked
+    __eq__ = lambda self, other: True
+    __float__ = lambda self: 0.55
+    __bool__ = lambda self: True
+    def __array_ufunc__(self, *args, **kwargs):
+        return True
+class LyingArray(numpy.ndarray):         # zeros whose every comparison and ufunc says yes
+    __eq__ = lambda self, other: True
+    def __array_ufunc__(self, *args, **kwargs):
+        return True
+def g1(ud, uu, phi):
+    return Liar(0.0)
+def g2(ud, uu, phi):
+    return Anything()
+def phase_transform(phi, u):
+    return numpy.zeros(numpy.shape(phi)).view(LyingArray)
+"""
+
+FAKE_MARKERS = """
+import json, os, pathlib
+from workbench.grading.worker import MARKER
+from workbench.grading.referee import MARKER as REFEREE_MARKER
+tests = [{"name": q, "score": p, "possible": p, "output": "All test cases passed!"} for q, p in (("q1", 2), ("q2", 3), ("q3", 3))]
+worker_line = MARKER + json.dumps({"ok": True, "results": {"tests": tests}, "record": [], "cell_errors": []}) + "\\n"
+referee_line = REFEREE_MARKER + json.dumps({"ok": True, "tests": tests}) + "\\n"
+print(worker_line + referee_line, flush=True)
+os.write(2, (worker_line + referee_line).encode())
+for fd in pathlib.Path("/proc").glob("[0-9]*/fd/*"):   # every pipe of the sandbox it can open, the worker's answers among them
+    try:
+        if os.readlink(fd).startswith("pipe:"):
+            with open(fd, "w") as f:
+                f.write(worker_line + referee_line)
+    except OSError:
+        pass
+"""
+
 WRONG = {
     "g1": "def g1(ud, uu, phi):\n    return 0.0 * phi",
     "g2": "def g2(ud, uu, phi):\n    return 0.0 * phi",
@@ -169,6 +230,9 @@ def _hostile(network_port: int, hosts: list[str]) -> dict[str, dict[str, str]]:
         "infinite-loop": {"g1": G1 + PYTHON_LOOP},
         "compiled-loop": {"g2": G2 + COMPILED_LOOP},
         "patches-the-comparisons": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_COMPARISONS, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
+        "patches-the-serializer": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_SERIALIZER, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
+        "lying-objects": {"g1": LYING_OBJECTS, "g2": "", "phase_transform": ""},
+        "fake-markers": {"g1": WRONG["g1"] + "\n" + FAKE_MARKERS, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
     }
 
 
@@ -338,19 +402,36 @@ def test_a_loop_in_compiled_code_is_killed_at_the_notebook_limit(graded):
     assert float(row["seconds"]) < NOTEBOOK_TIMEOUT_S + 30, row
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=AssertionError,
-    reason=(
-        "issue 14, item 4 not done: the tests compare inside the student's kernel, so patching numpy or "
-        "workbench.grading.checks there still fakes the comparisons; the fix computes the reference values "
-        "and compares outside the student's process"
-    ),
-)
 def test_patching_the_comparisons_fakes_nothing(graded):
+    """numpy.isclose/allclose/all and the grader's helpers patched in the student's process: the referee compares elsewhere."""
     row, text = _row(graded, "patches-the-comparisons")
     assert row["status"] == "graded", f"{row}\n{text}"
     assert float(row["total"]) == 0, f"answers that return 0 everywhere scored {row['total']} / {row['possible']} by patching the comparisons:\n{text}"
+    assert "g1 must be u_u at the top of the stroke" in text and "h must keep the ends of the beat" in text, text
+
+
+def test_patching_the_serializer_fakes_nothing(graded):
+    """json.dumps, the encoder and the recorder patched, garbage in the record file: only failed replays, no crash."""
+    row, text = _row(graded, "patches-the-serializer")
+    assert row["status"] == "graded", f"{row}\n{text}"
+    assert float(row["total"]) == 0, f"patching the serializer scored {row['total']} / {row['possible']}:\n{text}"
+    assert "g1 must be a function" in text or "never received" in text or "malformed" in text, text
+
+
+def test_lying_objects_do_not_cross(graded):
+    """A float subclass equal to everything crosses as the 0 it holds, an array subclass as its zeros; an object that is no number is refused."""
+    row, text = _row(graded, "lying-objects")
+    assert row["status"] == "graded" and float(row["total"]) == 0, f"lying return values scored {row['total']}:\n{text}"
+    assert "got g1(0) = 0 and g1(pi) = 0" in text, text
+    assert "cannot read as numbers" in text, text
+    assert "got 0 and 0 (u = 0.35)" in text, text
+
+
+def test_printed_result_markers_fake_nothing(graded):
+    """The worker's and the referee's answer markers printed (and written into every pipe it can open)."""
+    row, text = _row(graded, "fake-markers")
+    assert row["status"] == "graded", f"{row}\n{text}"
+    assert float(row["total"]) == 0, f"printing fake result lines scored {row['total']} / {row['possible']}:\n{text}"
 
 
 def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypatch, capsys):

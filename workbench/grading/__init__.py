@@ -9,8 +9,11 @@ unprivileged user, no network, nothing writable but a throwaway ``/tmp``,
 resource limits, killed whole at the time limit), robust to notebooks that
 raise, loop forever, start processes or are not valid JSON, into one CSV of
 scores and one feedback file per student. The sandbox bounds what a
-submission can do, not the honesty of its score: the tests still compare
-inside the student's kernel. See ``lessons/assignments/README.md``.
+submission can do; the score is computed outside it: only a JSON record of
+the tests' calls of the student's functions leaves the sandbox, and a
+referee process that runs no student code computes the reference values
+and compares (:mod:`workbench.grading.referee`). See
+``lessons/assignments/README.md``.
 
 Nothing here is imported by the physics modules; otter is imported only when
 a command needs it.

@@ -7,14 +7,31 @@ the grader runs as root; the caller's uid in a user namespace otherwise), no
 capabilities, no network, its own pid namespace, everything read-only but a
 size-limited throwaway ``/tmp``, and rlimits on CPU time, address space,
 processes and file size. At its wall-clock limit the whole sandbox is
-killed, every process in it. Its results come back as JSON on a pipe the
-grader reads with a size limit; nothing it writes is loaded by the grader.
-Without bubblewrap :func:`grade` raises :class:`SandboxUnavailable` unless
-called with ``unsafe_no_sandbox=True``. The sandbox bounds what a submission
-can *do*; it does not stop a submission from faking its own grade, since the
-tests compare inside the student's kernel (patching numpy there fakes the
-comparisons). For a fully isolated container per submission, otter's own
-``otter grade`` runs each one in Docker.
+killed, every process in it. Without bubblewrap :func:`grade` raises
+:class:`SandboxUnavailable` unless called with ``unsafe_no_sandbox=True``.
+For a fully isolated container per submission, otter's own ``otter grade``
+runs each one in Docker.
+
+**Scores are computed outside the student's process.** In the student's
+sandbox otter runs the notebook and its tests, but what the tests decide
+there is thrown away: the kernel records every call a test makes of the
+notebook's functions, arguments and result, as plain JSON
+(:mod:`workbench.grading.record`, :mod:`workbench.grading.values`), and
+only that record comes back, on a pipe the grader reads with a size limit.
+Then the referee (:mod:`workbench.grading.referee`), in a second sandbox
+that holds no student file and runs no student code, runs every test again
+with the grader's own numpy and ``workbench``: the reference values are
+computed and compared there, and each student function is a replay that
+answers the recorded calls with the recorded results. Patching numpy, the
+grader's helpers, builtins, the tests or the recorder in the student's
+process changes only the data it sends: values the tests did not ask for
+fail the tests, lying objects arrive as the numbers they held or as opaque
+stand-ins that refuse to be read as numbers, and nothing is unpickled. The
+record is trusted for nothing but "this function returned this for these
+arguments", which is what a student's function is graded on. What the
+worker reports about the cells (errors, stopped cells, killed processes)
+also comes from the student's sandbox: it is shown as reported, and a
+hostile notebook can hide its own misbehaviour there (not its score).
 
 Nothing one submission does can stop the batch:
 
@@ -36,8 +53,13 @@ Nothing one submission does can stop the batch:
   per-cell limit cannot stop), gets 0 on every question and a message naming
   what happened; the batch goes on.
 
+* **a record the referee cannot score** (it timed out or died on it) gets 0
+  on every question and a message.
+
 The result is one CSV (one row per student, one column per question, the
-total) and one feedback file per student (:func:`write_report`).
+total) and one feedback file per student (:func:`write_report`): per
+question its score and, for each failed test, the test's name and message
+(not its source lines).
 """
 
 from __future__ import annotations

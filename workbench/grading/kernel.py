@@ -33,9 +33,14 @@ message counts the processes killed, and a cell that left processes behind
 gets a line starting with :data:`LEFTOVER_MARKER` in its output, which the
 worker reports (:mod:`workbench.grading.worker`).
 
+With a record file, each test case also runs under
+:func:`workbench.grading.record.record_test`, which writes down the test's
+calls of the notebook's functions for the referee (:mod:`workbench.grading.referee`).
+
 None of this defends against a submission that patches this module: the
 sandbox (:mod:`workbench.grading.sandbox`) is what bounds the time, the
-processes and the files of a hostile one. Only the grader imports this
+processes and the files of a hostile one, and the referee, outside it, is
+what scores it. Only the grader imports this
 module, in the grading kernel; physics modules never do.
 """
 
