@@ -158,3 +158,74 @@ def test_keys_ignore_nothing_that_changes_a_call():
     assert key_of((np.array([1.0]),), {}) != key_of((np.array([1.0], dtype=np.float32),), {})
     assert key_of((0.0,), {}) != key_of((-0.0,), {})
     assert key_of((1.0,), {"k": 2}) == key_of((1.0,), {"k": 2})
+
+
+SAMPLE_TEST_FILE = '''from otter.test_files import test_case
+
+OK_FORMAT = False
+
+name = "q9"
+points = {points}
+
+@test_case(points={first}, hidden=False)
+def test_one(f):
+    assert f(1.0) == 2.0, "f(1) must be 2"
+
+@test_case(points=None, hidden=True)
+def test_two(env, f):
+    assert f(2.0) == 4.0, "f(2) must be 4"
+
+@test_case(points=None, hidden=False)
+def test_three(f):
+    pass
+'''
+
+
+@pytest.mark.parametrize("points,first", [("5", "None"), ("6", "3"), ("None", "None"), ("None", "2"), ("[1, 2, 3]", "None"), ("0", "None")])
+def test_test_files_are_read_as_otter_reads_them(points, first):
+    """The referee reads otter's test files without importing otter: same names, points and hidden flags."""
+    from otter.test_files.exception_test import ExceptionTestFile
+
+    source = SAMPLE_TEST_FILE.format(points=points, first=first)
+    ours, theirs = ref.load_test_file(source, "tests/q9.py"), ExceptionTestFile.from_string(source, "tests/q9.py")
+    assert ours.name == theirs.name and ours.all_or_nothing == theirs.all_or_nothing
+    assert [(c.name, c.points, c.hidden) for c in ours.test_cases] == [(c.name, c.points, c.hidden) for c in theirs.test_cases]
+    assert [c.body._get_func_params() for c in ours.test_cases] == [["f"], ["env", "f"], ["f"]]
+    import sys
+
+    assert "otter.test_files" not in sys.modules or sys.modules["otter.test_files"].__file__, "the stub must not stay in sys.modules"
+
+
+def test_the_referee_scores_a_record_and_a_patched_numpy_changes_nothing(tmp_path, monkeypatch):
+    """Record the sample tests beside a wrong f while numpy is patched to agree with anything; the referee scores 0."""
+    import zipfile
+
+    from workbench.grading.record import record_test
+
+    source = SAMPLE_TEST_FILE.format(points="3", first="None").replace("f(1.0) == 2.0", "np.isclose(f(1.0), 2.0)").replace(
+        "def test_one(f):\n", "def test_one(f):\n    import numpy as np\n"
+    )
+    with zipfile.ZipFile(tmp_path / "autograder.zip", "w") as zf:
+        zf.writestr("tests/q9.py", source)
+    record_file = tmp_path / "record.jsonl"
+
+    def run_beside(f):
+        record_file.unlink(missing_ok=True)
+        for case in ref.load_test_file(source, "tests/q9.py").test_cases:
+            kwargs = {p: ({"f": f} if p == "env" else f) for p in case.body._get_func_params()}
+            try:
+                record_test(case.body, kwargs, str(record_file))
+            except AssertionError:
+                pass
+        return [json.loads(line) for line in record_file.read_text().splitlines()]
+
+    right = run_beside(lambda x: 2 * x)
+    assert [t["score"] for t in ref.referee(str(tmp_path / "autograder.zip"), right, 5.0)] == [3.0]
+    monkeypatch.setattr(np, "isclose", lambda *a, **k: True)
+    wrong = run_beside(lambda x: 0.0)
+    monkeypatch.undo()
+    (verdict,) = ref.referee(str(tmp_path / "autograder.zip"), wrong, 5.0)
+    assert verdict["score"] == 1.0 and "f(1) must be 2" in verdict["output"] and "f(2) must be 4" in verdict["output"], verdict
+    assert "Error at line" not in verdict["output"] and "assert" not in verdict["output"]
+    (missing,) = ref.referee(str(tmp_path / "autograder.zip"), [], 5.0)
+    assert missing["score"] == 0.0 and "left no record" in missing["output"]

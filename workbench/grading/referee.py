@@ -32,12 +32,14 @@ from __future__ import annotations
 
 import builtins
 import collections
+import dataclasses
+import inspect
 import json
 import os
 import re
 import signal
 import sys
-import tempfile
+import types
 import zipfile
 
 from workbench.grading.kernel import GradingTimeout
@@ -213,18 +215,111 @@ def _summary(name: str, results: list) -> str:
     return "\n".join(lines)
 
 
+class _TestCaseDecorator:
+    """otter's ``test_case`` decorator as the test files use it: its arguments and the function."""
+
+    def __init__(self, name=None, points=None, hidden=False, success_message=None, failure_message=None):
+        self.name, self.points, self.hidden = name, points, bool(hidden)
+        self.test_func = None
+
+    def __call__(self, test_func):
+        self.test_func = test_func
+        return self
+
+    def _get_func_params(self) -> list[str]:
+        return list(inspect.signature(self.test_func).parameters)
+
+
+@dataclasses.dataclass(frozen=True)
+class TestCase:
+    name: str
+    points: float
+    hidden: bool
+    body: _TestCaseDecorator
+
+
+@dataclasses.dataclass(frozen=True)
+class TestFile:
+    name: str
+    test_cases: list
+    all_or_nothing: bool
+
+
+def _otter_stub() -> dict:
+    """``otter`` and ``otter.test_files`` with only ``test_case``: what a test file imports.
+
+    The referee reads otter's exception-based test files without importing
+    otter itself, whose import (nbconvert, the exporters) takes seconds that
+    every submission would pay.
+    """
+    otter = types.ModuleType("otter")
+    test_files = types.ModuleType("otter.test_files")
+    test_files.test_case = _TestCaseDecorator
+    otter.test_files = test_files
+    return {"otter": otter, "otter.test_files": test_files}
+
+
+def resolve_points(total, cases: list) -> list[float]:
+    """Each test case's points, as otter resolves them (``TestFile.resolve_test_file_points``).
+
+    Points given to a case are kept; the rest of the file's ``points`` is
+    shared equally by the cases without; with no file total, those are worth
+    0, unless no case has points, when they share 1.
+    """
+    given = [c.points for c in cases]
+    if isinstance(total, list):
+        if len(total) != len(cases):
+            raise ValueError("a test file's points list has a different length than its test cases")
+        given, total = list(total), None
+    free = sum(p is None for p in given)
+    fixed = sum(p for p in given if p is not None)
+    if total is not None:
+        if fixed > total:
+            raise ValueError("more points given to test cases than the test file's total")
+        share = (total - fixed) / free if free else 0.0
+    elif fixed == 0 and all(p in (0, None) for p in given):
+        share = 1 / free if free else 0.0
+    else:
+        share = 0.0
+    return [float(p) if p is not None else float(share) for p in given]
+
+
+def load_test_file(source: str, path: str) -> TestFile:
+    """One of otter's exception-based test files (``tests/NAME.py`` of an autograder zip), read without otter."""
+    saved = {k: sys.modules.get(k) for k in ("otter", "otter.test_files")}
+    sys.modules.update(_otter_stub())
+    try:
+        env: dict = {}
+        exec(compile(source, path, "exec"), env)
+    finally:
+        for k, module in saved.items():
+            if module is None:
+                sys.modules.pop(k, None)
+            else:
+                sys.modules[k] = module
+    if "name" not in env:
+        raise ValueError(f"test file {path} does not define name")
+    decorated = []
+    for value in env.values():
+        if isinstance(value, _TestCaseDecorator):
+            if value.name is None:
+                value.name = f"{env['name']} - {len(decorated) + 1}"
+            decorated.append(value)
+    points = resolve_points(env.get("points"), decorated)
+    cases = [TestCase(d.name, p, d.hidden, d) for d, p in zip(decorated, points)]
+    return TestFile(str(env["name"]), cases, bool(env.get("all_or_nothing", False)))
+
+
 def referee(autograder: str, record: list, timeout: float) -> list[dict]:
     """Score every question of ``autograder`` from the ``record`` of the student's process."""
-    from otter.test_files import create_test_file
-
     by_test: dict[str, dict] = {}
     for entry in record:
         if isinstance(entry, dict) and isinstance(entry.get("test"), str):
             by_test[entry["test"]] = entry  # a test run twice (a check cell, then the export) keeps the last
     tests = []
-    with tempfile.TemporaryDirectory() as tmp, zipfile.ZipFile(autograder) as zf:
+    with zipfile.ZipFile(autograder) as zf:
         for name in sorted(n for n in zf.namelist() if n.startswith("tests/") and n.endswith(".py")):
-            test_file = create_test_file(zf.extract(name, tmp), None)
+            test_file = load_test_file(zf.read(name).decode("utf-8"), name)
             results = []
             for case in test_file.test_cases:
                 passed, message = _run_case(case, by_test.get(case.name), timeout)
