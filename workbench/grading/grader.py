@@ -20,8 +20,8 @@ notebook's functions, arguments and result, as plain JSON
 only that record comes back, on a pipe the grader reads with a size limit.
 Then the referee (:mod:`workbench.grading.referee`), in a second sandbox
 that holds no student file and runs no student code, runs every test again
-with the grader's own numpy and ``workbench``: the reference values are
-computed and compared there, and each student function is a replay that
+with a fresh numpy and the autograder zip's copy of ``workbench`` (the one
+the kernel used): the reference values are computed and compared there, and each student function is a replay that
 answers the recorded calls with the recorded results. Patching numpy, the
 grader's helpers, builtins, the tests or the recorder in the student's
 process changes only the data it sends: values the tests did not ask for
@@ -231,13 +231,13 @@ class _Runner:
         self.limits = limits
         self.bwrap = sandbox.find_bwrap() if sandboxed else None
 
-    def _command(self, job_dir: pathlib.Path, limits: Limits, module: str) -> tuple[list[str], dict | None]:
+    def _command(self, job_dir: pathlib.Path, limits: Limits, module: str, python_path: str | None) -> tuple[list[str], dict | None]:
         worker = [sys.executable, "-m", module]
+        extra = {"PYTHONPATH": python_path} if python_path else {}
         if not self.sandboxed:
-            return worker, dict(os.environ, PYTHONWARNINGS="ignore", MPLBACKEND="Agg")
-        command = sandbox.sandbox_command(
-            worker, bwrap=self.bwrap, package_dir=str(PACKAGE_DIR), job_dir=str(job_dir), env=sandbox.sandbox_env(), limits=limits, slot=self.slot
-        )
+            return worker, dict(os.environ, PYTHONWARNINGS="ignore", MPLBACKEND="Agg", **extra)
+        env = sandbox.sandbox_env(extra)
+        command = sandbox.sandbox_command(worker, bwrap=self.bwrap, package_dir=str(PACKAGE_DIR), job_dir=str(job_dir), env=env, limits=limits, slot=self.slot)
         return command, None
 
     def job(self, job_dir: pathlib.Path, notebook: str) -> dict:
@@ -248,10 +248,14 @@ class _Runner:
             inside, out = str(job_dir), str(job_dir / "out")
         return {"submission": f"{inside}/submission/{notebook}", "autograder": f"{inside}/autograder.zip", "output_dir": out}
 
-    def _start(self, module: str, job_dir: pathlib.Path, stdin: bytes, wall_seconds: float, marker: str):
-        """Run ``python -m module`` on ``stdin``; ``(state, answer, detail)`` read from its ``marker`` line."""
+    def _start(self, module: str, job_dir: pathlib.Path, stdin: bytes, wall_seconds: float, marker: str, python_path: str | None = None):
+        """Run ``python -m module`` on ``stdin``; ``(state, answer, detail)`` read from its ``marker`` line.
+
+        ``python_path`` (a folder of the job, as the process sees it) replaces
+        the grader's package on the module path.
+        """
         limits = self.limits or Limits(cpu_seconds=wall_seconds)
-        command, env = self._command(job_dir, limits, module)
+        command, env = self._command(job_dir, limits, module, python_path)
         finished = sandbox.run(command, stdin, wall_seconds, limits, env=env, sandboxed=self.sandboxed)
         if finished.state != "exited":
             return finished.state, None, ""
@@ -278,15 +282,35 @@ class _Runner:
         return self._start("workbench.grading.worker", job_dir, line, wall_seconds, MARKER)
 
     def referee(self, autograder: pathlib.Path, record: list, timeout: float, wall_seconds: float):
-        """Score ``record`` with the autograder's tests in a sandbox of its own, where no student code runs."""
+        """Score ``record`` with the autograder's tests in a sandbox of its own, where no student code runs.
+
+        The referee runs from the autograder zip's own copy of ``workbench``
+        (with its bird files), the copy the tests ran against in the
+        student's kernel.
+        """
         with tempfile.TemporaryDirectory(prefix="workbench-referee-") as tmp:
             job_dir = pathlib.Path(tmp)
             shutil.copyfile(autograder, job_dir / "autograder.zip")
-            job_dir.chmod(0o755)
+            _extract_package(job_dir / "autograder.zip", job_dir / "files")
+            for p in [job_dir, *job_dir.joinpath("files").rglob("*")]:
+                p.chmod(0o755 if p.is_dir() else 0o644)
             (job_dir / "autograder.zip").chmod(0o644)
             inside = sandbox.JOB_DIR if self.sandboxed else str(job_dir)
             job = {"autograder": f"{inside}/autograder.zip", "record": record, "timeout": timeout}
-            return self._start("workbench.grading.referee", job_dir, json.dumps(job).encode("utf-8"), wall_seconds, referee_module.MARKER)
+            line = json.dumps(job).encode("utf-8")
+            return self._start("workbench.grading.referee", job_dir, line, wall_seconds, referee_module.MARKER, python_path=f"{inside}/files")
+
+
+def _extract_package(autograder: pathlib.Path, into: pathlib.Path) -> None:
+    """The zip's ``files/workbench/`` (the package and its bird files) into ``into/workbench/``."""
+    with zipfile.ZipFile(autograder) as zf:
+        for name in zf.namelist():
+            parts = pathlib.PurePosixPath(name).parts
+            if len(parts) < 3 or parts[:2] != ("files", "workbench") or ".." in parts or name.endswith("/"):
+                continue
+            target = into.joinpath(*parts[1:])
+            target.parent.mkdir(parents=True, exist_ok=True)
+            target.write_bytes(zf.read(name))
 
 
 def check_sandbox(sandboxed: bool = True) -> None:

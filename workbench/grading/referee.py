@@ -4,8 +4,9 @@ The student's sandbox sends back, for every test case, the calls the test
 made of the notebook's functions, as plain data (:mod:`workbench.grading.record`,
 :mod:`workbench.grading.values`). The referee runs every test of the
 autograder zip again, in a process that never imports or runs student code:
-the tests compute their reference values here, with the grader's numpy and
-workbench, and compare here; each student function is a :class:`Replay`
+the tests compute their reference values here, with a fresh numpy and the
+autograder zip's copy of workbench (the grader runs the referee from it),
+and compare here; each student function is a :class:`Replay`
 that answers a call with the recorded result for the same arguments (and
 repeats the calls the student's function made into functions the test gave
 it, and the changes it made to array arguments). A call the record lacks
