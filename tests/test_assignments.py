@@ -222,8 +222,52 @@ def test_submission_gets_the_expected_grade(graded, name, student):
     assert float(row["total"]) == sum(got.values()), f"{name}/{student}: the total {row['total']} is not the sum of {got}"
     missing = [m for m in expected.get("messages", []) if m not in text]
     assert not missing, f"{name}/{student}: the feedback lacks {missing}:\n{text}"
+    misleading = [m for m in expected.get("absent", []) if m in text]
+    assert not misleading, f"{name}/{student}: the feedback names another mistake, {misleading}:\n{text}"
     if student not in BROKEN:
         assert 0 < float(row["total"]) < float(row["possible"]), f"{name}/{student}: a typical mistake must get partial marks"
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_feedback_shows_messages_not_test_source(graded, name):
+    """Failed tests are named with their messages; the tests' source lines and kernel warnings stay out."""
+    rows, feedback = graded[name]
+    for student in rows:
+        text = (feedback / f"{student}.txt").read_text(encoding="utf-8")
+        clutter = [c for c in ("Error at line", "from workbench.grading.checks import", "defined(", "over TCP") if c in text]
+        assert not clutter, f"{name}/{student}: the feedback carries {clutter}:\n{text}"
+
+
+_KERNEL_WARNING: list[str] = []
+
+
+def _kernel_stderr() -> str:
+    """What a fresh kernel prints on standard error when nbclient starts it (as otter's export check does)."""
+    if not _KERNEL_WARNING:
+        code = "import nbformat, nbclient; nbclient.NotebookClient(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell('1')])).execute()"
+        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+        _KERNEL_WARNING.append(done.stderr)
+    return _KERNEL_WARNING[0]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_the_export_cell_hides_only_the_tcp_warning(dist, name):
+    import warnings
+
+    student_path, _, _ = _built(dist, name)
+    cells = [c.source for c in nbformat.read(student_path, as_version=4).cells if "grader.export(" in c.source]
+    assert len(cells) == 1 and "warnings.catch_warnings()" in cells[0], f"{name}: the export cell does not filter the kernel's warning: {cells}"
+    pattern = re.search(r'message=r"(.*?)", category=RuntimeWarning', cells[0]).group(1)
+    stderr = _kernel_stderr()
+    assert "Kernel is running over TCP" in stderr, f"this kernel no longer prints the warning: {stderr!r}"
+    with warnings.catch_warnings(record=True) as seen:
+        warnings.simplefilter("always")
+        warnings.filterwarnings("ignore", message=pattern, category=RuntimeWarning)
+        warnings.warn(stderr, RuntimeWarning)  # what otter's export does with the check's stderr
+        warnings.warn(stderr + "Traceback (most recent call last):\n  NameError: name 'x' is not defined\n", RuntimeWarning)
+    assert [str(w.message) for w in seen] == [stderr + "Traceback (most recent call last):\n  NameError: name 'x' is not defined\n"], (
+        f"{name}: the filter must hide the warning alone and keep any other output of the check"
+    )
 
 
 @pytest.mark.parametrize(
@@ -300,7 +344,10 @@ def test_a_kernel_that_dies_before_its_first_reply_is_graded_again(tmp_path):
             if FlakyWorker.calls == 1:
                 return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}, ""
             assert (job_dir / "submission" / notebook).is_file() and (job_dir / "autograder.zip").is_file()
-            return "done", {"ok": True, "results": {"tests": [{"name": "q1", "score": 2}]}}, ""
+            return "done", {"ok": True, "record": []}, ""
+
+        def referee(self, autograder, record, timeout, wall):
+            return "done", {"ok": True, "tests": [{"name": "q1", "score": 2, "possible": 2, "output": ""}]}, ""
 
     result = grader._grade_one(path, tmp_path / "autograder.zip", [grader.Question("q1", 2, 1)], 3, 60, FlakyWorker())
     assert FlakyWorker.calls == 2 and result.status == "graded" and result.scores == {"q1": 2.0}

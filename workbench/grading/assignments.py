@@ -90,6 +90,8 @@ def _build_one(name: str, masters: pathlib.Path, out: pathlib.Path, run_tests: b
         raise BuildError(f"otter assign failed on {master} (exit {done.returncode}):\n{tail}")
     zip_path = autograder_zip(name, out)
     _add_workbench(zip_path)
+    for notebook in (target / "student" / f"{name}.ipynb", target / "autograder" / f"{name}.ipynb"):
+        quiet_export_cell(notebook)
     return BuildResult(
         name=name,
         out=target,
@@ -98,6 +100,40 @@ def _build_one(name: str, masters: pathlib.Path, out: pathlib.Path, run_tests: b
         autograder=zip_path,
         seconds=seconds,
     )
+
+
+EXPORT_CALL = "grader.export(pdf=False, run_tests=True)"
+
+#: The export cell's call, with the one warning its check always prints filtered out.
+QUIET_EXPORT = """\
+import warnings
+with warnings.catch_warnings():  # the check's own kernel says it talks over TCP (this machine's loopback): noise
+    warnings.filterwarnings("ignore", message=r"{pattern}", category=RuntimeWarning)
+    {call}"""
+
+#: The whole text of that warning (ipykernel's log line) and nothing else: any other output still shows.
+TCP_WARNING = r"\s*\[IPKernelApp\] WARNING \| Kernel is running over TCP without encryption\.[^\n]*\s*\Z"
+
+
+def quiet_export_cell(notebook: pathlib.Path) -> None:
+    """Filter the kernel's "running over TCP" warning out of the export cell that otter assign wrote.
+
+    ``grader.export(run_tests=True)`` checks the submission in a kernel of its
+    own and re-raises whatever that kernel printed as a ``RuntimeWarning``;
+    ipykernel always logs that it talks over TCP without encryption, so every
+    student saw that warning under the export cell. Only a warning that is
+    exactly that line is filtered.
+    """
+    import nbformat
+
+    nb = nbformat.read(notebook, as_version=4)
+    changed = False
+    for cell in nb.cells:
+        if cell.cell_type == "code" and EXPORT_CALL in cell.source and "warnings.catch_warnings" not in cell.source:
+            cell.source = cell.source.replace(EXPORT_CALL, QUIET_EXPORT.format(pattern=TCP_WARNING, call=EXPORT_CALL))
+            changed = True
+    if changed:
+        nbformat.write(nb, notebook)
 
 
 def _add_workbench(zip_path: pathlib.Path) -> None:

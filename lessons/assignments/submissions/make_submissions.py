@@ -146,6 +146,14 @@ SUBMISSIONS: dict[str, tuple[dict, dict[str, dict[str, str]]]] = {
                 a = 2 * np.pi * u
                 return np.where(phi < a, phi * np.pi / a, np.pi + (phi - a) * np.pi / (2 * np.pi - a))
             """)},
+        "h-sign-slip": {"phase_transform": H.replace(
+            "    return phi + (np.pi - a) * w",
+            "    return phi - (np.pi - a) * w   # the bump taken away",
+        )},
+        "h-knot-at-u": {"phase_transform": H.replace(
+            "    a = 2 * np.pi * u\n",
+            "    a = u   # the end of the downstroke\n",
+        )},
         "raises": {
             "g2": _code("""
             def g2(ud, uu, phi):
@@ -388,6 +396,10 @@ SUBMISSIONS["05-objective-terms"] = (A5, {
         def ramp(x):
             return np.abs(x)   # the size of x
         """)},
+    "ramp-python-max": {"ramp": _code("""
+        def ramp(x):
+            return max(x, 0.0)   # Python's max: one number at a time
+        """)},
     "ep-start-sample": {"position_term": _code("""
         def position_term(positions, path_point):
             d = np.asarray(positions[0], dtype=float) - path_point   # the first row
@@ -404,6 +416,10 @@ SUBMISSIONS["05-objective-terms"] = (A5, {
     "ew-turn-outside-ramp": {"angular_velocity_term": E_W.replace(
         "    return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2",
         "    return (float(ramp(gamma * integral + (1 - gamma) * peak)) - start_angle) ** 2",
+    )},
+    "ew-l1-norm": {"angular_velocity_term": E_W.replace(
+        "    speed = np.linalg.norm(angular_velocity, axis=1)\n",
+        "    speed = np.sum(np.abs(angular_velocity), axis=1)   # |omega| of each sample\n",
     )},
     "ew-gamma-swapped": {"angular_velocity_term": E_W.replace(
         "    return float(ramp(gamma * integral + (1 - gamma) * peak - start_angle)) ** 2",
