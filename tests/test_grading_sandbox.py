@@ -5,7 +5,9 @@ otherwise) and then attacks the grader from its answer cells: it writes
 outside its directory, forks until refused, leaves sleeping children behind,
 opens network connections, prints hundreds of megabytes, allocates more
 memory than the sandbox allows, loops forever in Python and in compiled code,
-and patches the comparisons of the tests. All are graded in one batch, on
+patches the comparisons of the tests, patches the serializer of its record,
+returns lying objects, or prints fake answer markers (the last four answer
+wrongly and must score 0: the referee scores outside the student's process). All are graded in one batch, on
 two jobs, by :func:`workbench.grading.grade`, in the bubblewrap sandbox
 (:mod:`workbench.grading.sandbox`).
 

@@ -236,7 +236,10 @@ def _timed_call_func(self, global_environment):
 
     Same body as otter's (parameters named like notebook variables get their
     values, ``env`` gets the whole environment), with the same frame depth, so
-    otter's error messages still point at the failing line of the test.
+    otter's error messages still point at the failing line of the test. With a
+    record file the test runs under :func:`workbench.grading.record.record_test`
+    instead (deeper frames; otter's verdict here is then not the score, the
+    referee's is).
     """
     params = self._get_func_params()
     kwargs = {p: (global_environment if p == "env" else global_environment.get(p, None)) for p in params}
