@@ -47,6 +47,7 @@ module, in the grading kernel; physics modules never do.
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import pathlib
 import signal
@@ -54,7 +55,7 @@ import sys
 import threading
 import time
 
-__all__ = ["LEFTOVER_MARKER", "GradingTimeout", "descendants", "install_time_limits", "kill_descendants"]
+__all__ = ["LEFTOVER_MARKER", "GradingTimeout", "descendants", "failure_answer", "install_time_limits", "kill_descendants", "send_answer"]
 
 #: Start of the line a cell's output gets when it left processes running.
 LEFTOVER_MARKER = "[workbench grading]"
@@ -311,3 +312,18 @@ def install_time_limits(seconds: float, record_to: str | None = None) -> None:
         if shell is not None:
             shell.events.register("pre_run_cell", _before_cell)
             shell.events.register("post_run_cell", _after_cell)
+
+
+# --- the one answer a grading process sends back ------------------------------------------------
+
+
+def failure_answer(err: BaseException) -> dict:
+    """The answer of a worker or referee that failed: ``{"ok": False, "error": "Type: message"}`` (one line, ≤ 500 characters)."""
+    message = " ".join(str(err).split()) or type(err).__name__
+    return {"ok": False, "error": f"{type(err).__name__}: {message[:500]}"}
+
+
+def send_answer(stream, marker: str, answer: dict) -> None:
+    """Write ``marker`` and the answer as JSON on one line, which the grader looks for in the process's output."""
+    stream.write(marker + json.dumps(answer) + "\n")
+    stream.flush()

@@ -43,7 +43,7 @@ import sys
 import types
 import zipfile
 
-from workbench.grading.kernel import GradingTimeout
+from workbench.grading.kernel import GradingTimeout, failure_answer, send_answer
 from workbench.grading.values import BadRecord, Opaque, decode, key_of
 
 __all__ = ["MARKER", "NotReplayed", "Replay", "referee"]
@@ -344,9 +344,8 @@ def main() -> int:
             raise BadRecord("the record is not a list of test records")
         answer = {"ok": True, "tests": referee(job["autograder"], record, float(job.get("timeout", 10.0)))}
     except BaseException as err:  # noqa: BLE001 -- report, never crash silently
-        answer = {"ok": False, "error": f"{type(err).__name__}: {' '.join(str(err).split())[:500]}"}
-    answers.write(MARKER + json.dumps(answer) + "\n")
-    answers.flush()
+        answer = failure_answer(err)
+    send_answer(answers, MARKER, answer)
     return 0
 
 

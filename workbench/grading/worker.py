@@ -35,7 +35,7 @@ import pathlib
 import re
 import sys
 
-from workbench.grading.kernel import LEFTOVER_MARKER
+from workbench.grading.kernel import LEFTOVER_MARKER, failure_answer, send_answer
 
 MARKER = "@@workbench-grading@@ "
 
@@ -190,10 +190,8 @@ def main() -> int:
             executed = getattr(results, "notebook", None)
             answer = {"ok": True, "record": read_record(record_file), "cell_errors": cell_errors(executed), **cell_counts(executed)}
         except BaseException as err:  # noqa: BLE001 -- a submission must never end the worker
-            message = " ".join(str(err).split()) or type(err).__name__
-            answer = {"ok": False, "error": f"{type(err).__name__}: {message[:500]}"}
-        answers.write(MARKER + json.dumps(answer) + "\n")
-        answers.flush()
+            answer = failure_answer(err)
+        send_answer(answers, MARKER, answer)
     return 0
 
 
