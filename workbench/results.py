@@ -391,6 +391,12 @@ def cruise_beats(path, beats) -> _numpy.ndarray:
     return (speed >= 0.9 * float(_numpy.max(path.speeds))) & (kappa < 0.02) & (slope < 0.1)
 
 
+def _cruise_or_all(path, beats) -> _numpy.ndarray:
+    """:func:`cruise_beats`, or every beat when none is cruise (what the cruise measures are taken over)."""
+    cruise = cruise_beats(path, beats)
+    return cruise if cruise.any() else _numpy.ones_like(cruise)
+
+
 def sink_below_path(result, every_s: float = 0.01) -> float:
     """The largest height (m) the trunk flew below the scenario path's closest point, sampled every ``every_s`` seconds (0 if never below).
 
@@ -437,8 +443,7 @@ def strouhal_number(result, samples_per_beat: int = 24) -> float:
     beats = result.beats
     if not beats:
         return float("nan")
-    cruise = cruise_beats(result.path, beats)
-    chosen = [b for b, c in zip(beats, cruise) if c] or list(beats)
+    chosen = [b for b, c in zip(beats, _cruise_or_all(result.path, beats)) if c]
     model = bird_model(result.bird_file or result.bird)
     traj = result.trajectory
     values = []
@@ -487,8 +492,7 @@ def cruise_power(result) -> dict:
     power, speed = beat_mechanical_power(result)
     if power.size == 0 or not _numpy.isfinite(power).any():
         return {"cruise_mechanical_power_w": None, "pennycuick_power_w": None, "cruise_power_over_pennycuick": None}
-    cruise = cruise_beats(result.path, result.beats)
-    pick = cruise if cruise.any() else _numpy.ones_like(cruise)
+    pick = _cruise_or_all(result.path, result.beats)
     p, v = float(_numpy.nanmedian(power[pick])), float(_numpy.nanmedian(speed[pick]))
     bird = result.bird_file or result.bird
     needed = float(power_required(bird, max(v, 1e-3)).total) if v > 0 else _numpy.nan
@@ -506,9 +510,8 @@ def cruise_frequency(path, beats) -> float:
     """
     if not beats:
         return float("nan")
-    cruise = cruise_beats(path, beats)
     f = _numpy.array([b.frequency for b in beats])
-    return float(_numpy.median(f[cruise] if cruise.any() else f))
+    return float(_numpy.median(f[_cruise_or_all(path, beats)]))
 
 
 def _at_bounds(result) -> int:
