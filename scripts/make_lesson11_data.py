@@ -125,8 +125,13 @@ def trim() -> None:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("parts", nargs="*", choices=("optimizers", "trim"), default=["optimizers", "trim"])
+    # not choices=: Python 3.11's argparse checks an empty nargs="*" list against them and fails
+    parser.add_argument("parts", nargs="*", metavar="{optimizers,trim}", help="default: both")
     args = parser.parse_args(argv)
+    args.parts = args.parts or ["optimizers", "trim"]
+    unknown = sorted(set(args.parts) - {"optimizers", "trim"})
+    if unknown:
+        parser.error(f"unknown part(s) {', '.join(unknown)}: choose from optimizers, trim")
     if "optimizers" in args.parts:
         optimizers()
     if "trim" in args.parts:
