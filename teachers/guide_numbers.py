@@ -261,7 +261,7 @@ def lesson_09():
         accepted = np.asarray(r.history.accepted, bool)
         moves = np.bincount(np.asarray(r.history.indices)[accepted], minlength=len(names))
         proposed = np.bincount(np.asarray(r.history.indices), minlength=len(names))
-        print(f"   accepted / proposed: " + ", ".join(f"{n} {moves[names.index(n)]}/{proposed[names.index(n)]}" for n in ("u7", "u8", "uT", "u5_u")))
+        print(f"   accepted / proposed: " + ", ".join(f"{n} {moves[names.index(n)]}/{proposed[names.index(n)]}" for n in ("u8", "uT", "u5_u", "u_beta")))
         top = sorted(((int(c), n) for n, c in zip(names, moves)), reverse=True)[:4]
         print(f"seed {seed}, 1000 iterations: E {r.value_start:.4g} -> {r.value:.4g}, {r.history.acceptance_rate:.0%} accepted "
               f"({accepted[-200:].mean():.0%} of the last 200), u_T {1000 * r.x[names.index('uT')]:.0f} ms; most accepted moves {top}")
@@ -269,9 +269,10 @@ def lesson_09():
         print(f"   its weighted terms {({k: round(float(v), 2) for k, v in weighted.items()})}; u5_u {r.x[names.index('u5_u')]:.2f}")
     T_end = anneal.temperature(999, anneal.TEMPERATURE_SCALE * E0)
     print(f"T at iteration 999 = {T_end:.3f} = {0.9 ** 9:.3f} T0; against the best E of seed 0 ({runs[0].value:.3g}): T / E = {T_end / runs[0].value:.2f}")
-    spread = np.abs(runs[0].x - runs[1].x) / (problem.upper - problem.lower)
-    print(f"seeds 0 and 1: parameters differ by a median {np.median(spread):.2f} and up to {spread.max():.2f} of their range "
-          f"({', '.join(names[i] for i in np.argsort(spread)[-3:])})")
+    free = np.flatnonzero(problem.upper > problem.lower)  # u7 is pinned straight in a symmetric beat
+    spread = np.abs(runs[0].x - runs[1].x)[free] / (problem.upper - problem.lower)[free]
+    print(f"seeds 0 and 1: the {free.size} free parameters differ by a median {np.median(spread):.2f} and up to {spread.max():.2f} of their range "
+          f"({', '.join(names[free[i]] for i in np.argsort(spread)[-3:])})")
     f = problem.bird.reference.wingbeat_frequency
     wide = _problem(SynthesisSettings(duration_range=(0.02 * f, 2.0 * f)))  # Table 1's whole range, 20 ms to 2 s
     r = anneal.anneal(wide.objective, wide.x_start, wide.lower, wide.upper, iterations=1000, seed=0)

@@ -80,6 +80,9 @@ def test_slices_reject_bad_parameters(problem):
         vo.beat_slices(problem, ("uT", "uT"))
     with pytest.raises(ParameterError, match="names"):
         vo.beat_slices(problem, ("uT", "wingspan"))
+    with pytest.raises(ParameterError, match="names"):
+        vo.beat_slices(problem, ("uT", "u7"))  # a symmetric beat's tail is pinned straight: nothing to slice
+    assert "u7" not in vo.free_parameters(problem) and "u8" in vo.free_parameters(problem)
     with pytest.raises(ParameterError, match="grid"):
         vo.beat_slices(problem, grid=1)
 
@@ -125,7 +128,7 @@ def test_smoothing_app_shows_the_exact_and_smooth_derivatives(problem):
 def test_beat_gradients_agree_with_finite_differences_except_where_the_judge_is_a_staircase(problem):
     g = vo.beat_gradients(problem, mode=MODE, zoom_points=5)
     assert g.value == pytest.approx(g.value_model, rel=1e-9), "the model's exact E is the judge's at the start"
-    others = [i for i, n in enumerate(g.names) if n not in ("uT", "u7")]
+    others = [i for i, n in enumerate(g.names) if n != "uT"]  # u7 too: pinned in a symmetric beat, stepped in Table 1's range
     rel = np.abs(g.exact[others] - g.finite[others]) / np.maximum(np.abs(g.finite[others]), 1.0)
     assert rel.max() < 1e-3, dict(zip([g.names[i] for i in others], rel))
     i_T = g.names.index("uT")
@@ -359,7 +362,9 @@ def test_what_lesson_11_says_about_the_trim_beat(trim, cruise):
     assert terms["trim"]["E_f"] > 0.99 * E_trim and terms["annealed"]["E_f"] < 0.2 * E_annealed, "almost all of that the feather term"
     rest = {k: v for k, v in terms["trim"].items() if k != "E_f"}
     assert max(rest, key=rest.get) == "E_r" and rest["E_r"] > 0.5 * sum(rest.values()), "the rest mostly E_r"
-    assert t["tethered_lift_to_weight"] < 1.0 < a["tethered_lift_to_weight"], "held level, the trim beat lifts less than its weight"
+    # Question 10: held level, a beat lifts less than its weight; free, it carries it (both beats since the u7 fix)
+    assert t["tethered_lift_to_weight"] < 0.9 and abs(t["periodic"]["lift_to_weight"] - 1.0) < 0.01, "the trim beat: tethered below its weight, free all of it"
+    assert a["tethered_lift_to_weight"] < 1.0 < a["in_flight"]["lift_to_weight"], "the annealed beat: the same"
 
 
 def test_trim_figure_draws_the_shipped_numbers(trim):

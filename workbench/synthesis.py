@@ -392,6 +392,9 @@ def _bounds(bird: Bird, settings: SynthesisSettings, symmetric: bool, min_durati
     period = 1.0 / bird.reference.wingbeat_frequency
     lo[i] = max(lo[i], settings.duration_range[0] * period, min_duration)
     hi[i] = max(lo[i], min(hi[i], settings.duration_range[1] * period))
+    if symmetric:  # a twisted tail would roll and yaw the bird out of its plane, beyond a symmetric beat's reach
+        j = WingbeatParams.names(symmetric).index("u7")
+        lo[j] = hi[j] = bird.limits.straight_tail()
     return lo, hi
 
 

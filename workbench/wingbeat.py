@@ -501,6 +501,17 @@ class JointLimits:
         """The limits as a dict of ``(lo, hi)`` pairs in degrees."""
         return {name: tuple(math.degrees(v) for v in getattr(self, name)) for name in LIMIT_FIELDS}
 
+    def straight_tail(self) -> float:
+        """u7 of an untwisted tail (§4.1: ``q* = lo + (hi - lo) u7 = 0``).
+
+        Symmetric flight needs it: a twisted tail rolls and yaws the bird, and
+        a symmetric beat has no way to correct the drift.
+        """
+        lo, hi = self.tail_twist
+        if not lo < 0.0 < hi:
+            raise ParameterError("tail_twist", self.tail_twist, "a range that contains 0 (a straight tail, for symmetric flight)")
+        return -lo / (hi - lo)
+
 
 #: Joint ranges of ``shared/reference/birds.md`` ("Kinematics and joint
 #: ranges", estimates), used when no bird is given.

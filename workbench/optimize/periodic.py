@@ -220,14 +220,6 @@ def _work_smoothing(sim: Simulator, speed: float) -> float:
     return WORK_SMOOTHING * float(sim.skeleton.total_mass) * float(_numpy.linalg.norm(sim.gravity)) * speed
 
 
-def _zero_twist(limits) -> float:
-    """u7 of an untwisted tail (§4.1: ``q* = lo + (hi - lo) u7``)."""
-    lo, hi = limits.tail_twist
-    if not lo < 0.0 < hi:
-        raise ParameterError("bird.limits.tail_twist", limits.tail_twist, "a range that contains 0 (a straight tail, for symmetric flight)")
-    return -lo / (hi - lo)
-
-
 class _Interval:
     """``steps`` steps of the simulator from a symmetric half ``z``, compiled: values and sensitivities (module docstring).
 
@@ -544,7 +536,7 @@ def _bounds(sim: Simulator, fixed, duration_range):
         if not (lower[_UT] <= lo < hi <= upper[_UT]):
             raise ParameterError("duration_range", duration_range, f"lo < hi within Table 1's [{lower[_UT]}, {upper[_UT]}] s")
         lower[_UT], upper[_UT] = lo, hi
-    lower[_U7] = upper[_U7] = _zero_twist(sim.bird.limits)
+    lower[_U7] = upper[_U7] = sim.bird.limits.straight_tail()
     if isinstance(fixed, str):
         fixed = (fixed,)
     items = fixed.items() if isinstance(fixed, dict) else ((name, None) for name in (fixed or ()))

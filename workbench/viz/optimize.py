@@ -50,6 +50,7 @@ import numpy
 from workbench.errors import ParameterError, SimulationDiverged
 from workbench.objective import TERMS
 from workbench.optimize.base import IterationCallback
+from workbench.wingbeat import WingbeatParams
 from workbench.viz.apps import fast_mode  # the lesson calls vo.fast_mode() too
 
 __all__ = [
@@ -211,6 +212,11 @@ def _judged(problem, x, sharpness):
     return exact, numpy.array(smooth)
 
 
+def free_parameters(problem) -> list[str]:
+    """The names of ``problem``'s parameters its optimizers may move (``upper > lower``; a symmetric beat pins u7)."""
+    return [n for n, lo, hi in zip(problem.names, problem.lower, problem.upper) if hi > lo]
+
+
 def _slice_axis(problem, name, points, include_start=True):
     i = problem.names.index(name)
     values = numpy.linspace(float(problem.lower[i]), float(problem.upper[i]), int(points))
@@ -233,7 +239,7 @@ def beat_slices(problem, names=("uT", "u1_d"), points: int = 21, grid: int = 11,
     ----------
     problem : workbench.synthesis.BeatProblem
     names : (str, str)
-        Two of ``problem.names`` (default the duration u_T and the downstroke dihedral u1_d: the stroke's amplitude).
+        Two of ``problem.names`` the beat may change (:func:`free_parameters`; default the duration u_T and the downstroke dihedral u1_d: the stroke's amplitude).
     points : int
         Values on each 1-D slice (plus the start beat's).
     grid : int
@@ -244,8 +250,9 @@ def beat_slices(problem, names=("uT", "u1_d"), points: int = 21, grid: int = 11,
         ``progress(done, total)`` after each rollout.
     """
     names = tuple(names)
-    if len(names) != 2 or names[0] == names[1] or any(n not in problem.names for n in names):
-        raise ParameterError("names", names, f"two different parameters of {', '.join(problem.names)}")
+    free = free_parameters(problem)
+    if len(names) != 2 or names[0] == names[1] or any(n not in free for n in names):
+        raise ParameterError("names", names, f"two different parameters the beat may change, of {', '.join(free)}")
     for label, n, least in (("points", points, 2), ("grid", grid, 2)):
         if isinstance(n, bool) or int(n) != n or n < least:
             raise ParameterError(label, n, f"a whole number ≥ {least}")
@@ -436,8 +443,8 @@ def explore_slices(problem, slices: BeatSlices | None = None, points: int | None
     controls = {
         "sharpness": widgets.SelectionSlider(options=options, value=default, description="sharpness k", continuous_update=True, style={"description_width": "initial"}),
         "show": widgets.Dropdown(options=[(_quantity_label(q), q) for q in _QUANTITIES], value="E", description="show", layout={"width": "200px"}),
-        "a": widgets.Dropdown(options=list(problem.names), value=s.names[0], description="parameters", layout={"width": "220px"}),
-        "b": widgets.Dropdown(options=list(problem.names), value=s.names[1], layout={"width": "120px"}),
+        "a": widgets.Dropdown(options=free_parameters(problem), value=s.names[0], description="parameters", layout={"width": "220px"}),
+        "b": widgets.Dropdown(options=free_parameters(problem), value=s.names[1], layout={"width": "120px"}),
         "slice": widgets.Button(description="slice", icon="refresh", tooltip="compute the slices along the chosen parameters (one rollout per point)"),
     }
 
@@ -693,7 +700,8 @@ def beat_gradients(problem, sharpness: float = 20.0, mode: str = "auto", relativ
     the rollout, reverse mode), with the start beat's step count; the
     finite differences are central, of :meth:`BeatProblem.objective` (the
     numpy judge that annealing uses), with a step of ``relative_step`` times
-    each parameter's range. They differ in u_T by construction: the model
+    each parameter's range (Table 1's for one the beat pins, u7 of a
+    symmetric beat). They differ in u_T by construction: the model
     stretches its steps with u_T, the judge keeps the bird's step and
     rounds the step count. To show it, E is also evaluated both ways at
     ``zoom_points`` durations within ``zoom_steps`` of the bird's steps of
@@ -720,12 +728,16 @@ def beat_gradients(problem, sharpness: float = 20.0, mode: str = "auto", relativ
     started = time.perf_counter()
     E = float(problem.objective(x)[0])
     seconds["judge"] = time.perf_counter() - started
-    span = numpy.asarray(problem.upper, dtype=float) - numpy.asarray(problem.lower, dtype=float)
-    steps = relative_step * span
+    # A pinned parameter (u7 of a symmetric beat) still has a derivative: step it within Table 1's range.
+    table_lo, table_hi = WingbeatParams.bounds(problem.symmetric)
+    pinned = numpy.asarray(problem.upper) <= numpy.asarray(problem.lower)
+    lower = numpy.where(pinned, table_lo, problem.lower)
+    upper = numpy.where(pinned, table_hi, problem.upper)
+    steps = relative_step * (upper - lower)
     finite = numpy.empty(x.size)
     for i, h in enumerate(steps):
         up, down = x.copy(), x.copy()
-        up[i], down[i] = min(x[i] + h, problem.upper[i]), max(x[i] - h, problem.lower[i])
+        up[i], down[i] = min(x[i] + h, upper[i]), max(x[i] - h, lower[i])
         finite[i] = (problem.objective(up)[0] - problem.objective(down)[0]) / (up[i] - down[i])
     durations = x[i_T] + zoom_steps * problem.simulator.dt * numpy.linspace(-1.0, 1.0, int(zoom_points))
     judge = numpy.array([problem.objective(problem.vector(uT=T))[0] for T in durations])
