@@ -15,6 +15,7 @@ import math
 import re
 from pathlib import Path
 
+import numpy
 import pytest
 from test_birds import FEATHER_QUANTITIES, QUANTITIES, SKELETON_QUANTITIES
 
@@ -204,6 +205,15 @@ def test_paths_of_a_new_bird_do_what_their_kind_says(tmp_path, kind):
     if kind == "takeoff":
         assert start[2] == pytest.approx(0.0) and end[2] > 1.0
         assert 1.8 <= scenario.start_speed <= 2.5 and scenario.start_speed < v_end <= v
+    if kind == "perch":  # a drop at the gliding stall speed, a 10-degree dive levelling off, then cruise
+        from workbench.feasibility import stall_speed
+
+        assert scenario.start_speed == pytest.approx(min(stall_speed(bird), 0.9 * v), abs=0.005) and v_end == pytest.approx(v)
+        assert end[2] < start[2] - 0.2 and end[1] == pytest.approx(0.0)
+        tangent = numpy.asarray(path.tangent(0.0), dtype=float).reshape(-1)
+        assert math.degrees(math.asin(-tangent[2])) == pytest.approx(10.0, abs=1.0), "starts in a 10-degree dive"
+        assert abs(float(numpy.asarray(path.tangent(path.length), dtype=float).reshape(-1)[2])) < 1e-3, "ends level"
+        assert 3.0 <= scenario.flight_time <= 7.6
     if kind in ("landing", "full"):
         assert end[2] == pytest.approx(0.0, abs=1e-3) and 2.0 <= v_end <= 2.5
     if kind == "full":

@@ -372,7 +372,7 @@ def test_frame_to_quaternion_round_trip():
 
 
 BIRDS = ("eagle", "raven", "sparrow")
-KINDS = ("takeoff", "cruise", "descent", "turn-left", "turn-right", "landing", "full")
+KINDS = ("takeoff", "perch", "cruise", "descent", "turn-left", "turn-right", "landing", "full")
 
 
 def test_every_scenario_is_bundled():
@@ -397,6 +397,8 @@ def test_bundled_scenario_is_sane(name):
         assert 3.0 < time < 8.5
     elif name.endswith("-gust"):
         assert 2.0 < time < 4.0
+    elif name.endswith("-perch"):  # a dive, a speed-up and a level cruise: tens of wingbeats
+        assert 3.0 < time < 7.6 and 20 <= time * bird.reference.wingbeat_frequency <= 50
     else:  # a few wingbeats
         assert 1.0 <= time <= 1.6
         assert 3.5 <= time * bird.reference.wingbeat_frequency <= 25

@@ -39,7 +39,7 @@ both import into Blender with its default options (workbench.export).
 write a complete bird file from a handful of numbers (every other number
 scaled from the shipped birds or published regressions, each with its
 source; workbench.birdgen) and the bird's scenario files (cruise, takeoff,
-turn-left, turn-right, descent, landing, full; workbench.pathgen).
+perch, turn-left, turn-right, descent, landing, full; workbench.pathgen).
 
 Every command takes the bird as BIRD or as --bird (fly: default the bird the
 scenario is made for; simulate, figures: default eagle). fly and simulate
@@ -818,10 +818,10 @@ def _parser() -> argparse.ArgumentParser:
     nb.add_argument("--out", type=Path, required=True, metavar="FILE", help="the bird file to write (.toml)")
     nb.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
 
-    new_path_help = "write a scenario file (a path to fly) scaled to a bird: cruise, takeoff, turn-left, turn-right, descent, landing or full"
+    new_path_help = "write a scenario file (a path to fly) scaled to a bird: cruise, takeoff, perch, turn-left, turn-right, descent, landing or full"
     npth = commands.add_parser("new-path", help=new_path_help, description=new_path_help)
     _add_bird(npth, None, "required")
-    npth.add_argument("--kind", required=True, help="cruise, takeoff, turn-left, turn-right, descent, landing or full")
+    npth.add_argument("--kind", required=True, help="cruise, takeoff, perch (a departure from a perch at the stall speed), turn-left, turn-right, descent, landing or full")
     npth.add_argument("--out", type=Path, required=True, metavar="FILE", help="the scenario file to write (.toml; its name is the scenario's)")
     npth.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
 

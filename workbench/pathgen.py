@@ -1,4 +1,4 @@
-"""Scenario files for any bird: cruise, takeoff, turns, descent, landing and the paper's full flight (§6, §7).
+"""Scenario files for any bird: cruise, takeoff, a departure from a perch, turns, descent, landing and the paper's full flight (§6, §7).
 
 ``make_path("kestrel.toml", "cruise", name="kestrel-cruise")`` returns the
 text of a scenario file (``birds/paths/README.md`` gives the format) scaled to
@@ -15,7 +15,11 @@ flight-path-angle and speed profiles integrated in time, then sampled every
 * a turn's radius is ``v² / (g tan bank)``, the coordinated turn at the
   bank (25 deg; the full flight's turn 30 deg);
 * the full flight (takeoff, level-off, left turn, descent, landing) is
-  scaled like the short ones; it ends on the ground (z = 0).
+  scaled like the short ones; it ends on the ground (z = 0);
+* a departure from a perch starts at the bird's gliding stall speed
+  (:func:`workbench.feasibility.stall_speed`) in a shallow dive: the way a
+  large bird leaves a height, which asks far less thrust than the jump
+  takeoff.
 
 Every number has a source, or says "Estimate:" and how it was chosen.
 """
@@ -36,7 +40,7 @@ from workbench.path import FORMAT_VERSION, FlightPath
 __all__ = ["KINDS", "make_path", "write_path", "path_profile"]
 
 #: The kinds of scenario :func:`make_path` writes.
-KINDS = ("cruise", "takeoff", "turn-left", "turn-right", "descent", "landing", "full")
+KINDS = ("cruise", "takeoff", "perch", "turn-left", "turn-right", "descent", "landing", "full")
 
 GRAVITY = 9.81
 
@@ -163,9 +167,40 @@ def path_profile(kind: str, plan: _Plan):
             f"start from the {plan.speed_source}"
         )
         return t, 0 * t, gamma, speed, None, desc, src, v, plan.speed_source
+    if kind == "perch":
+        return _perch(plan)
     if kind == "full":
         return _full(plan)
     raise ParameterError("--kind", kind, f"one of {', '.join(KINDS)}")
+
+
+def _perch(plan: _Plan):
+    from workbench.feasibility import stall_speed
+
+    m, v = plan.bird.mass, plan.v
+    v0 = min(stall_speed(plan.bird), 0.9 * v)
+    T = [_lerp(m, small, large) for small, large in ((0.8, 1.5), (1.5, 3.5), (1.1, 2.5))]  # dive, speed-up, level cruise
+    starts = numpy.cumsum([0.0] + T)
+    t = numpy.arange(0.0, starts[-1] + STEP / 2, STEP)
+    dive = math.radians(10.0)
+    gamma = -dive * (1.0 - _smoothstep(t / T[0]))
+    a = (v - v0) / (T[0] + T[1])
+    speed = numpy.minimum(v0 + a * t, v)
+    desc = (
+        f"Departure from a perch: the bird drops off at {v0:.1f} m/s, its gliding stall speed, in a 10-degree dive that levels "
+        f"off in {T[0]:.1f} s, speeds up at {a:.2f} m/s^2 to its cruise speed {v:.1f} m/s by {starts[2]:.1f} s and cruises level "
+        f"for {T[2]:.1f} s: a departure that asks little thrust, to see the bird's own wingbeat (issue 12)."
+    )
+    src = (
+        f"Estimate: flight-path angle -10 -> 0 deg (smoothstep over {T[0]:.2f} s), constant acceleration from the stall speed to "
+        f"cruise over {T[0] + T[1]:.2f} s, then {T[2]:.2f} s level (durations {plan.interp} as 0.8/1.5/1.1 s to 1.5/3.5/2.5 s); "
+        f"speed from the {plan.speed_source}"
+    )
+    source = (
+        f"the gliding stall speed sqrt(2 m g / (rho S c_l,max)) of the bird file's mass, wing area and lift curve "
+        f"(workbench.feasibility.stall_speed), at most 0.9 of cruise"
+    )
+    return t, 0 * t, gamma, speed, 10.0, desc, src, v0, source
 
 
 def _full(plan: _Plan):
