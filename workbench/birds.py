@@ -531,6 +531,47 @@ class Bird:
         """The drag curve's characteristic points y0..y2, ``(angle_deg, cd)`` (Table 2)."""
         return self.drag.points
 
+    def with_curves(self, lift=None, drag=None) -> "Bird":
+        """This bird with other lift and/or drag characteristic points (§4.4, Figure 8, Table 2).
+
+        Parameters
+        ----------
+        lift, drag : CoefficientCurve or sequence of (angle_deg, coefficient), optional
+            The new curve, or its points: 5 lift points x0..x4 or 3 drag
+            points y0..y2, first at -90° and last at 90°, angles strictly
+            increasing, |c_l| <= :data:`MAX_COEFFICIENT`, 0 <= c_d <=
+            :data:`MAX_COEFFICIENT` (a bird file's rules). ``None`` keeps the
+            bird's curve.
+
+        Returns
+        -------
+        Bird
+            A new, frozen bird; everything else is shared with this one, and
+            ``sources`` says the points were edited. Give it to
+            :func:`workbench.simulate.build` or
+            :func:`workbench.synthesis.synthesize` to fly the edited curves.
+            (The compiled step hashes its C source, curves included, so an
+            edited bird compiles its own library once.)
+
+        Raises
+        ------
+        ParameterError
+            Naming ``"lift.points_deg"`` or ``"drag.points_deg"`` (or the
+            offending point) and what was expected.
+        """
+        changes, sources = {}, dict(self.sources)
+        for field, value, names, coefficient, lo in (
+            ("lift", lift, LIFT_POINTS, "cl", -MAX_COEFFICIENT),
+            ("drag", drag, DRAG_POINTS, "cd", 0.0),
+        ):
+            if value is None:
+                continue
+            changes[field] = _edited_curve(f"{field}.points_deg", value, names, coefficient, lo)
+            sources[f"{field}.points_deg"] = f"edited (Bird.with_curves) from: {self.sources.get(f'{field}.points_deg', 'the bird file')}"
+        if not changes:
+            return self
+        return dataclasses.replace(self, sources=MappingProxyType(sources), **changes)
+
     def default_wingbeat(self) -> WingbeatParams:
         """A plausible cruise beat lasting one period of the reference frequency.
 
@@ -538,6 +579,28 @@ class Bird:
         the :class:`WingbeatParams` default (an estimate, not an optimum).
         """
         return WingbeatParams(duration=1.0 / self.reference.wingbeat_frequency)
+
+
+def _edited_curve(field, value, names, coefficient, lo):
+    """A :class:`CoefficientCurve` for :meth:`Bird.with_curves`, checked by a bird file's rules (§4.4)."""
+    from workbench.aero import CoefficientCurve  # lazily: aero sits beside birds, not below it
+
+    points = value.points if isinstance(value, CoefficientCurve) else value
+    try:
+        points = [tuple(float(c) for c in p) for p in points]
+    except (TypeError, ValueError):
+        raise ParameterError(field, value, f"{len(names)} (angle_deg, {coefficient}) pairs of numbers {names[0]}..{names[-1]}") from None
+    if len(points) != len(names) or any(len(p) != 2 for p in points):
+        raise ParameterError(field, value, f"{len(names)} (angle_deg, {coefficient}) points {names[0]}..{names[-1]} (Table 2)")
+    if points[0][0] != -90.0 or points[-1][0] != 90.0:
+        raise ParameterError(field, value, f"{names[0]} at -90 deg and {names[-1]} at 90 deg (the full range of the angle of attack)")
+    for name, (_, c) in zip(names, points):
+        if not lo <= c <= MAX_COEFFICIENT:  # NaN fails too
+            raise ParameterError(f"{field} {name}", c, f"a {coefficient} in [{lo:g}, {MAX_COEFFICIENT:g}]")
+    try:
+        return CoefficientCurve(points, name=coefficient)
+    except ParameterError as error:  # order, finiteness: name the bird's field and the point
+        raise ParameterError(f"{field} ({error.parameter})", error.value, error.expected) from None
 
 
 # --- finding files --------------------------------------------------------------
