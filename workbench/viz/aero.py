@@ -399,6 +399,7 @@ def _make_explorer_class():
 
             self._load_bird = load_bird
             self._updating = False
+            self._listeners = []
             self.last_render_seconds = float("nan")
             self.png = b""
             names = list(available_birds())
@@ -537,6 +538,16 @@ def _make_explorer_class():
             self.png = self.blitter.png()
             show_png(self.output, self.png)
             self.last_render_seconds = time.perf_counter() - start
+            for listener in self._listeners:
+                listener(self)
+
+        def on_curves(self, callback):
+            """Call ``callback(explorer)`` after every refresh: :attr:`lift`, :attr:`drag` and :attr:`bird_data` are then current.
+
+            How another app follows the edited points (lesson 04's whole-bird
+            app, :func:`workbench.viz.polar.explore_bird_polar`).
+            """
+            self._listeners.append(callback)
 
     return LiftDragExplorer
 
