@@ -112,6 +112,15 @@ def lesson_04():
         n = np.array([0.0, 0.0, 1.0])
         lift, drag = aero.segment_forces(v, n, 0.005, 1.0, aero.AIR_DENSITY, eagle.lift, eagle.drag)
         print(f"a 5 cm x 10 cm segment at 12 m/s, |θ| = {deg}°: |lift| {np.linalg.norm(lift):.3f} N, |drag| {np.linalg.norm(drag):.3f} N")
+    from workbench.polar import glide_polar, tethered_forces
+
+    polar, beat = glide_polar("eagle"), tethered_forces("eagle")
+    print(f"Q2: best glide {polar.best_glide()[1]:.1f} at {polar.best_glide()[0]:.0f}°, tethered thrust {beat.mean_thrust:.2f} N, lift/weight {beat.lift_to_weight:.3f}")
+    for y1 in (0.04, 0.06, 0.08):  # the minimum drag y1, today 0.02
+        drag = eagle.drag.with_point(1, value=y1)
+        angle, ratio = polar.with_curves(drag=drag).best_glide()
+        edited = beat.with_curves(drag=drag)
+        print(f"Q2: y1 = {y1}: best glide {ratio:.1f} at {angle:.0f}°, tethered thrust {edited.mean_thrust:.2f} N, lift/weight {edited.lift_to_weight:.3f}")
 
 
 def lesson_05():
