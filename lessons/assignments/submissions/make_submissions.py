@@ -596,6 +596,88 @@ SUBMISSIONS["07-smoothing-and-collocation"] = (A7, {
 })
 INVALID_JSON["07-smoothing-and-collocation"] = "cut in half (an upload that stopped)"
 
+# --- 08: the characteristic points reach the whole bird ---------------------------------------------
+
+BIRD_FORCE = _code("""
+def bird_force(cl, cd, theta, lift_per_cl, drag_per_cd):
+    c_l, c_d = cl(theta), cd(theta)
+    return np.einsum("ps,psk->pk", c_l, lift_per_cl) + np.einsum("ps,psk->pk", c_d, drag_per_cd)
+""")
+GLIDE_NUMBERS = _code("""
+def glide_numbers(force, speed, weight):
+    lift, drag = force[:, 2], -force[:, 0]
+    total = np.sqrt(lift**2 + drag**2)
+    u_glide = speed * np.sqrt(weight / total)
+    return lift / drag, u_glide, u_glide * drag / total
+""")
+BEAT = _code("""
+def beat_lift_and_thrust(cl, cd, theta, lift_per_cl, drag_per_cd):
+    mean = bird_force(cl, cd, theta, lift_per_cl, drag_per_cd).mean(axis=0)
+    return mean[2], mean[0]
+""")
+BEST = _code("""
+def best_glide(angles_deg, ratio):
+    ratio = np.asarray(ratio, dtype=float)
+    k = np.nanargmax(ratio)
+    return angles_deg[k], ratio[k]
+""")
+A8 = dict(bird_force=BIRD_FORCE, glide_numbers=GLIDE_NUMBERS, beat_lift_and_thrust=BEAT, best_glide=BEST)
+
+SUBMISSIONS["08-characteristic-points"] = (A8, {
+    "force-degrees": {"bird_force": _code("""
+        def bird_force(cl, cd, theta, lift_per_cl, drag_per_cd):
+            angle = np.degrees(theta)   # the points are in degrees, so the curve must be too
+            return np.einsum("ps,psk->pk", cl(angle), lift_per_cl) + np.einsum("ps,psk->pk", cd(angle), drag_per_cd)
+        """)},
+    "force-no-drag": {"bird_force": _code("""
+        def bird_force(cl, cd, theta, lift_per_cl, drag_per_cd):
+            return np.sum(cl(theta)[..., None] * lift_per_cl, axis=1)   # only the lift holds the bird up
+        """)},
+    "ratio-inverted": {"glide_numbers": _code("""
+        def glide_numbers(force, speed, weight):
+            lift, drag = force[:, 2], -force[:, 0]
+            total = np.sqrt(lift**2 + drag**2)
+            u_glide = speed * np.sqrt(weight / total)
+            return drag / lift, u_glide, u_glide * drag / total   # the glide angle's tangent
+        """)},
+    "sink-at-held-speed": {"glide_numbers": _code("""
+        def glide_numbers(force, speed, weight):
+            lift, drag = force[:, 2], -force[:, 0]
+            total = np.sqrt(lift**2 + drag**2)
+            return lift / drag, speed + 0 * lift, speed * drag / total   # glides at the speed it was held at
+        """)},
+    "thrust-sign": {"beat_lift_and_thrust": _code("""
+        def beat_lift_and_thrust(cl, cd, theta, lift_per_cl, drag_per_cd):
+            mean = bird_force(cl, cd, theta, lift_per_cl, drag_per_cd).mean(axis=0)
+            return mean[2], -mean[0]   # as the drag of question 2
+        """)},
+    "best-index": {"best_glide": _code("""
+        def best_glide(angles_deg, ratio):
+            k = int(np.nanargmax(ratio))
+            return k, ratio[k]   # the best glide's position in the list
+        """)},
+    "best-argmax-nan": {"best_glide": _code("""
+        def best_glide(angles_deg, ratio):
+            k = int(np.argmax(ratio))
+            return angles_deg[k], ratio[k]
+        """)},
+    "raises": {"glide_numbers": _code("""
+        def glide_numbers(force, speed, weight):
+            lift, drag = force[:, 2], -force[:, 0]
+            total = math.hypot(lift, drag)   # math was never imported
+            u_glide = speed * np.sqrt(weight / total)
+            return lift / drag, u_glide, u_glide * drag / total
+        """)},
+    "loops-forever": {"best_glide": _code("""
+        def best_glide(angles_deg, ratio):
+            k = 0
+            while k < len(ratio) - 1 and not ratio[k + 1] < ratio[k]:
+                k = k   # meant k = k + 1: loops forever on a rising start
+            return angles_deg[k], ratio[k]
+        """)},
+})
+INVALID_JSON["08-characteristic-points"] = "a git merge conflict"
+
 
 def fill(student_nb, answers: dict[str, str]):
     """The student notebook with the answer cell defining each function replaced by its source."""
