@@ -40,6 +40,9 @@ def test_the_app_redraws_only_its_curves_on_point_moves(apps, capsys):
         explorer.lift_sliders[3][1].value = value
     assert app.blitter.full_draws == full_draws, "small point moves keep the axes (the fast path)"
     assert len(app.update_seconds) >= 4 and numpy.all(numpy.isfinite(app.update_seconds))
+    from workbench.viz.apps import MIN_TEXT_PT, small_texts
+
+    assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
     capsys.readouterr()
 
 

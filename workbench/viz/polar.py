@@ -23,8 +23,9 @@ from workbench.viz.apps import fast_mode
 
 __all__ = ["FlightNumbers", "short_flight", "explore_bird_polar", "flight_settings"]
 
-#: The app's figure resolution: 96 dpi shows a 10-point text as 10 points (workbench.viz.apps.display_points).
-APP_DPI = 96
+#: The app's figure resolution: 840 px wide, so JupyterLab shows it at its own size; 11-point text reads as 9.2 points (workbench.viz.apps.display_points).
+APP_DPI = 80
+_FONT = 11.0
 _EDITED, _ORIGINAL = "#1f5fa8", "#8c8c8c"
 
 
@@ -130,8 +131,8 @@ def explore_bird_polar(explorer, *, flight=None):
     from workbench.viz.apps import WidgetAppBox, app_figure, content_artists, steady_ylim
 
     flight = dict(flight_settings() if flight is None else flight)
-    fig = app_figure((11.0, 3.5), dpi=APP_DPI)
-    ax_ratio, ax_sink, ax_beat = fig.subplots(1, 3, gridspec_kw={"left": 0.06, "right": 0.985, "bottom": 0.16, "top": 0.88, "wspace": 0.32})
+    fig = app_figure((10.5, 3.7), dpi=APP_DPI)
+    ax_ratio, ax_sink, ax_beat = fig.subplots(1, 3, gridspec_kw={"left": 0.065, "right": 0.99, "bottom": 0.17, "top": 0.89, "wspace": 0.36})
     lines = {}
     for key, color, style in (("original", _ORIGINAL, "--"), ("edited", _EDITED, "-")):
         (lines[f"ratio_{key}"],) = ax_ratio.plot([], [], style, color=color, lw=1.6, label=key)
@@ -141,16 +142,16 @@ def explore_bird_polar(explorer, *, flight=None):
     (best,) = ax_ratio.plot([], [], "o", color=_EDITED, ms=6)
     weight_line = ax_beat.axhline(0.0, color="k", lw=0.8, ls=":")
     ax_beat.axhline(0.0, color="k", lw=0.5)
-    ax_ratio.set(xlabel="angle of attack (deg)", ylabel="glide ratio L / D", title="wings spread, held at cruise speed")
-    ax_sink.set(xlabel="glide airspeed (m/s)", ylabel="sink (m/s)", title="steady glide: sink vs speed")
-    ax_beat.set(xlabel="time in the beat / period", ylabel="force (N)", title="tethered beat: lift (blue), thrust (red)")
-    weight_label = ax_beat.text(0.01, 0.0, "weight", fontsize=10, va="bottom", transform=ax_beat.get_yaxis_transform())
-    ax_ratio.legend(loc="upper right", fontsize=10, frameon=False)
+    ax_ratio.set(xlabel="angle of attack (deg)", ylabel="glide ratio L / D", title="glide: wings spread, at cruise speed")
+    ax_sink.set(xlabel="glide airspeed (m/s)", ylabel="sink (m/s)", title="steady glide: sink vs airspeed")
+    ax_beat.set(xlabel="time in the beat / period", ylabel="force (N)", title="beat: lift (blue), thrust (red)")
+    weight_label = ax_beat.text(0.01, 0.0, "weight", fontsize=_FONT, va="bottom", transform=ax_beat.get_yaxis_transform())
+    ax_ratio.legend(loc="upper right", fontsize=_FONT, frameon=False)
     for ax in (ax_ratio, ax_sink, ax_beat):
-        ax.tick_params(labelsize=10)
-        ax.xaxis.label.set_size(10)
-        ax.yaxis.label.set_size(10)
-        ax.title.set_size(10.5)
+        ax.tick_params(labelsize=_FONT)
+        ax.xaxis.label.set_size(_FONT)
+        ax.yaxis.label.set_size(_FONT)
+        ax.title.set_size(_FONT)
         ax.grid(alpha=0.3)
 
     button = widgets.Button(description="fly with these curves", button_style="primary", icon="play",
