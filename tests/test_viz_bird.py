@@ -393,3 +393,18 @@ def test_feather_readout_is_readable():
     app = vb.explore_feathers("eagle")
     size = re.search(r"font-size:(\d+)px", app.readout.value)
     assert size and int(size.group(1)) * 72 / 96 >= 9.0  # CSS px to pt
+
+
+def test_skeleton_app_sliders_keep_a_draggable_track(capsys):
+    """Lesson 05's 18 sliders: label, a track of >= 200 px, readout (issue 14: three columns left 114 px tracks)."""
+    from workbench.viz import wingbeat
+    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
+    from workbench.viz.bird import explore_skeleton
+
+    app = explore_skeleton("eagle")
+    sliders = [c for c in app.controls.values() if hasattr(c, "readout_format")]
+    assert len(sliders) == 18
+    for control in sliders:
+        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
+        assert width - label - wingbeat.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (control.description, width, label)
+    capsys.readouterr()

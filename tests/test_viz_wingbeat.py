@@ -263,6 +263,18 @@ def test_phase_app_text_is_readable_on_screen(make, capsys):
     capsys.readouterr()
 
 
+def test_blending_app_text_is_readable_on_screen(capsys):
+    """Lesson 03's Figure 6 app: every text at >= 9 points on screen (issue 14: 6.7-8.3 pt), also after the title changes."""
+    from workbench.viz.apps import MIN_TEXT_PT, small_texts
+
+    app = viz.explore_blending()
+    assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
+    app.controls["tb"].value = 0.1  # a new title (set_title each refresh) and marks
+    app.controls["weight"].value = "linear"
+    assert small_texts(app.figure) == []
+    capsys.readouterr()
+
+
 def test_small_texts_sees_the_too_small_text():
     """The check itself can fail: 7-point ticks at 80 dpi read as 5.8 points."""
     from workbench.viz.apps import app_figure, display_points, small_texts

@@ -52,8 +52,7 @@ def test_sliders_are_draggable_and_figures_shown_at_their_size(stem, lab_page, j
     tracks = [(t["label"], round(t["width"])) for t in layout["tracks"]]
     print(f"{stem}: slider tracks (px) {tracks}; figures shown/natural (px) {[(round(f['shown']), f['natural']) for f in layout['figures']]}")
     assert tracks, f"{stem}: no slider found"
-    if stem != "05-skeleton":  # 05 has 18 sliders in three columns: 114 px tracks, left as they were
-        narrow = [t for t in tracks if t[1] < MIN_SLIDER_TRACK_PX]
-        assert not narrow, f"{stem}: slider tracks under {MIN_SLIDER_TRACK_PX} px: {narrow}"
+    narrow = [t for t in tracks if t[1] < MIN_SLIDER_TRACK_PX]  # 05's 18 sliders were 114 px in three columns; two columns now
+    assert not narrow, f"{stem}: slider tracks under {MIN_SLIDER_TRACK_PX} px: {narrow}"
     shrunk = [f for f in layout["figures"] if f["natural"] and f["shown"] < 0.98 * f["natural"]]
     assert not shrunk, f"{stem}: app figures shown smaller than their pixels, so their text is smaller than 9 pt: {shrunk}"

@@ -44,7 +44,8 @@ from workbench.wingbeat import CONTROLLED_DOFS
 APP_DPI = 96
 
 
-def _degree_slider(description, value, lo, hi, step=1.0, width="375px"):
+def _degree_slider(description, value, lo, hi, step=1.0, width="480px"):
+    # 165 px label + a track of about 215 px (>= MIN_SLIDER_TRACK_PX; issue 14: 114 px was hard to drag) + readout and margins (about 100 px)
     return slider(description, value, lo, hi, step, ".0f", width=width, label_width="165px")
 
 
@@ -117,12 +118,10 @@ def explore_skeleton(bird="eagle"):
         return widgets.VBox([widgets.HTML(f"<b>{header}</b>")] + [controls[d] for d in dofs])
 
     wing = lambda side: [d for d in CONTROLLED_DOFS if d.endswith("_" + side)]  # noqa: E731
+    # Two columns, so that each slider is wide enough to drag (three were 114 px tracks).
     rows = [
-        widgets.HBox([
-            column("left wing", wing("left")),
-            column("right wing", wing("right")),
-            column("tail and trunk", [d for d in CONTROLLED_DOFS if d.startswith("tail")] + list(TRUNK_ROTATIONS)),
-        ]),
+        widgets.HBox([column("left wing", wing("left")), column("right wing", wing("right"))]),
+        widgets.HBox([column("tail", [d for d in CONTROLLED_DOFS if d.startswith("tail")]), column("trunk", list(TRUNK_ROTATIONS))]),
         widgets.HBox([controls["bird"], controls["mirror"]]),
     ]
     moving = [a for p in panels.values() for a in p.moving] + [title]

@@ -37,7 +37,9 @@ from workbench.errors import WorkbenchError
 from workbench.viz.apps import (  # noqa: F401 -- WidgetAppBox and content_artists stay importable from here
     WidgetAppBox,
     app_figure,
+    CSS_DPI,
     MIN_SLIDER_TRACK_PX,
+    MIN_TEXT_PT,
     content_artists,
     enlarge_small_texts,
     error_html,
@@ -450,6 +452,7 @@ class BlendPanel:
         # steady: keep the y-ranges under small changes (steady_ylim), for a blitting app
         self.steady = steady
         self.ax_q, self.ax_qdot, self.n = ax_q, ax_qdot, n
+        self.title_size = 10.0  #: the title's font size (points), kept across updates; an app raises it to read at 9 pt
         self.lines = {}
         for ax in (ax_q, ax_qdot):
             region = ax.axvspan(0, 1, color="0.93", lw=0)
@@ -504,7 +507,7 @@ class BlendPanel:
             steady_ylim(ax, ax.get_ylim(), *shown) if self.steady else fit_ylim(ax, *shown)
         for text, x in zip(self.mark_texts, (ts, t_transition, te)):
             text.set_x(x)
-        self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s, {weight} weight", fontsize=10, pad=16)
+        self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s, {weight} weight", fontsize=self.title_size, pad=16)
         return blended
 
 
@@ -877,6 +880,8 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
     fig.subplots_adjust(left=0.08, right=0.8, bottom=0.09, top=0.9, hspace=0.1)
     ax_q.tick_params(labelbottom=False)
     panel = BlendPanel(ax_q, ax_qdot, steady=True)
+    enlarge_small_texts(fig)  # legend, marks, ticks and labels at 9 pt or more on screen (issue 14: 6.7-8.3 pt)
+    panel.title_size = MIN_TEXT_PT * CSS_DPI / APP_DPI
 
     defaults = {"A": wb.WingbeatParams(), "B": _default_second_beat()}
     controls, columns = {}, []
