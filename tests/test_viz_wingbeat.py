@@ -251,6 +251,19 @@ def test_phase_app_sliders_keep_a_draggable_track():
         assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (name, width, label)
 
 
+def test_blending_app_sliders_keep_a_draggable_track(capsys):
+    """Lesson 03: each slider's label box plus a track of >= 200 px (issue 14's rule; three columns left 120-160 px)."""
+    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
+
+    app = viz.explore_blending()
+    sliders = [c for c in app.controls.values() if hasattr(c, "readout_format")]
+    assert len(sliders) == 9
+    for control in sliders:
+        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
+        assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (control.description, width, label)
+    capsys.readouterr()
+
+
 @pytest.mark.parametrize("make", ["explore_phase_transform"])
 def test_phase_app_text_is_readable_on_screen(make, capsys):
     """Every text of the figure, tick labels included, shows at >= 9 points (issue 14: the ticks were 5.8)."""

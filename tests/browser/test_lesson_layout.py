@@ -17,7 +17,7 @@ import lab_driver as ui
 from servers import REPO, SCREENSHOTS
 from workbench.viz.apps import MIN_SLIDER_TRACK_PX
 
-LAYOUT_LESSONS = ["02-phase-transform", "05-skeleton", "06-feathers"]
+LAYOUT_LESSONS = ["02-phase-transform", "03-wingbeat-blending", "04-lift-and-drag", "05-skeleton", "06-feathers"]
 
 #: Every slider track's width and every app figure's shown and natural width (the figures are the PNGs in widget outputs).
 _LAYOUT_JS = """(scope) => {

@@ -350,6 +350,11 @@ def _steady_range(current, wanted):
 
 _EXPLORER_CLASS = None
 
+#: The explorer's slider widths, CSS px: label boxes, and what a track of MIN_SLIDER_TRACK_PX (200) needs with the readout and margins.
+_POINT_LABEL_PX = 50
+_SEGMENT_LABEL_PX = 70
+_TRACK_AND_READOUT_PX = 200 + 100 + 10
+
 
 def __getattr__(name):
     # ``LiftDragExplorer`` subclasses an ipywidgets class: build it on first use
@@ -419,7 +424,9 @@ def _make_explorer_class():
             self.curve_panel = CoefficientPanel(ax_curves)
             self.segment_panel = SegmentPanel(ax_segment)
 
-            slider = dict(continuous_update=True, readout_format=".2f", layout=widgets.Layout(width="250px"))
+            # Every track >= MIN_SLIDER_TRACK_PX (issue 14): a short label box, the track, the readout.
+            slider = dict(continuous_update=True, readout_format=".2f", layout=widgets.Layout(width=f"{_SEGMENT_LABEL_PX + _TRACK_AND_READOUT_PX}px"),
+                          style={"description_width": f"{_SEGMENT_LABEL_PX}px"})
             self.bird = widgets.Dropdown(options=names, value=initial, description="bird")
             self.angle = widgets.FloatSlider(10.0, min=-90.0, max=90.0, step=1.0, description="θ (deg)",
                                              **(slider | {"readout_format": ".0f"}))
@@ -440,9 +447,10 @@ def _make_explorer_class():
             for w in (self.angle, self.speed, self.area):
                 w.observe(self._on_change, names="value")
 
-            points = widgets.HBox([
-                widgets.VBox([widgets.HTML("<b>lift points x<sub>i</sub></b> (angle °, c<sub>l</sub>)"), self.lift_box]),
-                widgets.VBox([widgets.HTML("<b>drag points y<sub>i</sub></b> (angle °, c<sub>d</sub>)"), self.drag_box]),
+            # Lift above drag, so that each point's two sliders have room for draggable tracks.
+            points = widgets.VBox([
+                widgets.HTML("<b>lift points x<sub>i</sub></b> (angle °, c<sub>l</sub>)"), self.lift_box,
+                widgets.HTML("<b>drag points y<sub>i</sub></b> (angle °, c<sub>d</sub>)"), self.drag_box,
             ])
             segment = widgets.VBox([widgets.HTML("<b>segment</b>"), self.angle, self.speed, self.area])
             super().__init__([widgets.HBox([self.bird, self.message]), self.output, widgets.HBox([points, segment])])
@@ -452,11 +460,12 @@ def _make_explorer_class():
 
         def _build_point_sliders(self):
             def pair(prefix, i, angle, value, lo, hi):
-                layout = widgets.Layout(width="230px")
+                layout = widgets.Layout(width=f"{_POINT_LABEL_PX + _TRACK_AND_READOUT_PX}px")
+                style = {"description_width": f"{_POINT_LABEL_PX}px"}
                 a = widgets.FloatSlider(angle, min=-90.0, max=90.0, step=1.0, description=f"{prefix}{i} °",
-                                        readout_format=".0f", layout=layout, continuous_update=True)
+                                        readout_format=".0f", layout=layout, style=style, continuous_update=True)
                 v = widgets.FloatSlider(value, min=lo, max=hi, step=0.01, description="value",
-                                        readout_format=".2f", layout=layout, continuous_update=True)
+                                        readout_format=".2f", layout=layout, style=style, continuous_update=True)
                 a.observe(self._on_change, names="value")
                 v.observe(self._on_change, names="value")
                 return a, v

@@ -887,14 +887,14 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
     controls, columns = {}, []
     for name, beat in defaults.items():
         own = {
-            f"{name}_dihedral_down": slider(f"{name}: u1 down", beat.left.dihedral.down, 0.0, 1.0),
-            f"{name}_dihedral_up": slider(f"{name}: u1 up", beat.left.dihedral.up, 0.0, 1.0),
-            f"{name}_duration": slider(f"{name}: u_T (s)", beat.duration, 0.05, 1.0),
-            f"{name}_alpha": slider(f"{name}: u_α = u_β", beat.alpha, *wb.DOWNSTROKE_FRACTION_RANGE),
+            f"{name}_dihedral_down": _blend_slider(f"{name}: u1 down", beat.left.dihedral.down, 0.0, 1.0),
+            f"{name}_dihedral_up": _blend_slider(f"{name}: u1 up", beat.left.dihedral.up, 0.0, 1.0),
+            f"{name}_duration": _blend_slider(f"{name}: u_T (s)", beat.duration, 0.05, 1.0),
+            f"{name}_alpha": _blend_slider(f"{name}: u_α = u_β", beat.alpha, *wb.DOWNSTROKE_FRACTION_RANGE),
         }
         controls.update(own)
         columns.append(widgets.VBox([widgets.HTML(f"<b>beat {name}</b>"), *own.values()]))
-    controls["tb"] = slider("t_b (s)", 0.06, 0.005, 0.3, step=0.005, fmt=".3f")
+    controls["tb"] = _blend_slider("t_b (s)", 0.06, 0.005, 0.3, step=0.005, fmt=".3f")
     controls["dof"] = widgets.Dropdown(options=[(dof_label(d), d) for d in wb.CONTROLLED_DOFS], value=dof, description="DOF")
     controls["weight"] = widgets.ToggleButtons(
         options=[("quintic (C2)", "quintic"), ("linear w = x", "linear")], value="quintic", description="weight",
@@ -913,9 +913,19 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
         panel.update(first, second, limits, dof_name, tb, weight)
         app.readout.value = _jumps_html(blend_jumps(first, second, limits, tb, weight=weight), dof_name, weight)
 
-    blend_column = widgets.VBox([widgets.HTML("<b>blend</b>"), controls["tb"], controls["dof"], controls["weight"]])
+    blend_row = widgets.VBox([widgets.HTML("<b>blend</b>"), widgets.HBox([controls["tb"], controls["dof"]]), controls["weight"]])
     # The curves, spans, marks and legends are redrawn over the cached axes (blitting, WidgetAppBox).
-    return make_app(fig, controls, update, [widgets.HBox([*columns, blend_column])], moving=content_artists(fig))
+    # Beats A and B side by side and the blend below: three columns left 120-160 px slider tracks (issue 14).
+    return make_app(fig, controls, update, [widgets.HBox(columns), blend_row], moving=content_artists(fig))
+
+
+#: The blending app's sliders: a label box of BLEND_LABEL_PX, then a track of at least MIN_SLIDER_TRACK_PX.
+BLEND_LABEL_PX = 110
+
+
+def _blend_slider(description, value, lo, hi, step=0.01, fmt=".2f"):
+    width = BLEND_LABEL_PX + MIN_SLIDER_TRACK_PX + SLIDER_CHROME_PX + 10
+    return slider(description, value, lo, hi, step, fmt, width=f"{width}px", label_width=f"{BLEND_LABEL_PX}px")
 
 
 def _jumps_html(jumps: BlendJumps, dof: str, weight: str = "quintic") -> str:
