@@ -728,3 +728,21 @@ def test_segment_forces_with_per_row_areas_on_casadi(kind):
     got = casadi.Function("f", [vs, ns], list(aero.segment_forces(vs, ns, area, scale, AIR_DENSITY, cl, cd)))(v, n)
     for g, w in zip(got, want):
         numpy.testing.assert_allclose(numpy.array(g), w, rtol=1e-12, atol=1e-15)
+
+
+def test_explorer_text_and_sliders_are_readable(capsys):
+    """Lesson 04's explorer: every text at >= 9 pt on screen (was 6-7.5), every slider's track >= 200 px (was 54-74)."""
+    from workbench.viz.apps import MIN_TEXT_PT, small_texts
+    from workbench.viz.aero import explore_lift_and_drag
+    from workbench.viz.wingbeat import SLIDER_CHROME_PX
+
+    app = explore_lift_and_drag("eagle")
+    assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
+    app.angle.value = 40.0
+    app.bird.value = "sparrow"  # new sliders and a relayout
+    assert small_texts(app.figure) == []
+    sliders = [s for pair in app.lift_sliders + app.drag_sliders for s in pair] + [app.angle, app.speed, app.area]
+    for s in sliders:
+        width, label = (int(v.removesuffix("px")) for v in (s.layout.width, s.style.description_width))
+        assert width - label - SLIDER_CHROME_PX >= 200, (s.description, width, label)
+    capsys.readouterr()

@@ -218,6 +218,7 @@ class SegmentPanel:
         from matplotlib.patches import Arc, FancyArrowPatch
 
         self.ax = ax
+        self.label_size = 8.0  #: font size of the numbers under the panel (points); an app raises it to read at 9 pt
         for z in numpy.linspace(-0.9, 0.9, 5):
             ax.annotate("", xy=(-1.3, z), xytext=(-1.85, z),
                         arrowprops=dict(arrowstyle="->", color=AIR_COLOR, lw=1.4))
@@ -290,8 +291,8 @@ class SegmentPanel:
         self.ax.set_xlabel(
             f"$c_l$ = {seg['cl']:+.3f},  $c_d$ = {seg['cd']:.3f},  ½ρsa|v|² = {q:.3g} N\n"
             f"a = {area:.3g} m², s = {scale:.3g}, ρ = {rho:.4g} kg/m³\n"
-            "side view, air from the left; arrow length ∝ coefficient",
-            fontsize=8,
+            "side view, air from the left; arrows ∝ coefficients",
+            fontsize=self.label_size,
         )
         self.ax.set_title(f"one vane segment at θ = {angle_deg:.0f}° (§4.4)")
         return seg
@@ -374,7 +375,7 @@ def _explorer_class():
 def _make_explorer_class():
     import ipywidgets as widgets
 
-    from workbench.viz.apps import Blitter, app_figure, content_artists, show_png
+    from workbench.viz.apps import CSS_DPI, MIN_TEXT_PT, Blitter, app_figure, content_artists, enlarge_small_texts, show_png
 
     class LiftDragExplorer(widgets.VBox):
         """The §4.4 app: a bird's c_l, c_d curves with draggable points, and one segment.
@@ -418,7 +419,7 @@ def _make_explorer_class():
                 self._extra_birds[initial] = self.bird_data
                 names.append(initial)
 
-            self.figure = app_figure((11.0, 4.3), dpi=APP_DPI)
+            self.figure = app_figure((11.0, 4.8), dpi=APP_DPI)
             self.blitter = Blitter(self.figure)
             ax_curves, ax_segment = self.figure.subplots(1, 2, width_ratios=[1.35, 1.0])
             self.curve_panel = CoefficientPanel(ax_curves)
@@ -454,6 +455,10 @@ def _make_explorer_class():
             ])
             segment = widgets.VBox([widgets.HTML("<b>segment</b>"), self.angle, self.speed, self.area])
             super().__init__([widgets.HBox([self.bird, self.message]), self.output, widgets.HBox([points, segment])])
+            # Every text at 9 pt or more on screen (issue 14; 6-7.5 pt before): the point labels exist after a first update.
+            self.curve_panel.update(self.lift, self.drag, theta_deg=self.angle.value)
+            enlarge_small_texts(self.figure)
+            self.segment_panel.label_size = MIN_TEXT_PT * CSS_DPI / APP_DPI
             self.refresh(relayout=True)
 
         # -- sliders --------------------------------------------------------------------------
