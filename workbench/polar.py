@@ -21,6 +21,10 @@ any other curves then cost one evaluation of c_l and c_d per segment
 (:meth:`AeroBasis.forces`), fast enough to redraw on every slider move.
 ``with_curves`` on a result gives the same quantities for edited curves.
 
+The glide's speed and sink (:attr:`GlidePolar.glide_speed`, :attr:`GlidePolar.sink_speed`)
+are the steady-glide balance of flight mechanics (the force equals the weight),
+beyond the paper, which synthesizes flapping flight only.
+
 Frames: the world's x forward (the bird flies toward +x through still air),
 z up. Lift is the force's z component, drag minus its x component (glide),
 thrust its x component (beat).
