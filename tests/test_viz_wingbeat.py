@@ -251,6 +251,19 @@ def test_phase_app_sliders_keep_a_draggable_track():
         assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (name, width, label)
 
 
+def test_blending_app_sliders_keep_a_draggable_track(capsys):
+    """Lesson 03: each slider's label box plus a track of >= 200 px (issue 14's rule; three columns left 120-160 px)."""
+    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
+
+    app = viz.explore_blending()
+    sliders = [c for c in app.controls.values() if hasattr(c, "readout_format")]
+    assert len(sliders) == 9
+    for control in sliders:
+        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
+        assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (control.description, width, label)
+    capsys.readouterr()
+
+
 @pytest.mark.parametrize("make", ["explore_phase_transform"])
 def test_phase_app_text_is_readable_on_screen(make, capsys):
     """Every text of the figure, tick labels included, shows at >= 9 points (issue 14: the ticks were 5.8)."""
@@ -259,6 +272,18 @@ def test_phase_app_text_is_readable_on_screen(make, capsys):
     app = getattr(viz, make)()
     assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
     app.controls["u_alpha"].value = 0.7  # and after a move
+    assert small_texts(app.figure) == []
+    capsys.readouterr()
+
+
+def test_blending_app_text_is_readable_on_screen(capsys):
+    """Lesson 03's Figure 6 app: every text at >= 9 points on screen (issue 14: 6.7-8.3 pt), also after the title changes."""
+    from workbench.viz.apps import MIN_TEXT_PT, small_texts
+
+    app = viz.explore_blending()
+    assert small_texts(app.figure) == [], f"texts below {MIN_TEXT_PT} pt on screen"
+    app.controls["tb"].value = 0.1  # a new title (set_title each refresh) and marks
+    app.controls["weight"].value = "linear"
     assert small_texts(app.figure) == []
     capsys.readouterr()
 

@@ -218,6 +218,7 @@ class SegmentPanel:
         from matplotlib.patches import Arc, FancyArrowPatch
 
         self.ax = ax
+        self.label_size = 8.0  #: font size of the numbers under the panel (points); an app raises it to read at 9 pt
         for z in numpy.linspace(-0.9, 0.9, 5):
             ax.annotate("", xy=(-1.3, z), xytext=(-1.85, z),
                         arrowprops=dict(arrowstyle="->", color=AIR_COLOR, lw=1.4))
@@ -290,8 +291,8 @@ class SegmentPanel:
         self.ax.set_xlabel(
             f"$c_l$ = {seg['cl']:+.3f},  $c_d$ = {seg['cd']:.3f},  ½ρsa|v|² = {q:.3g} N\n"
             f"a = {area:.3g} m², s = {scale:.3g}, ρ = {rho:.4g} kg/m³\n"
-            "side view, air from the left; arrow length ∝ coefficient",
-            fontsize=8,
+            "side view, air from the left; arrows ∝ coefficients",
+            fontsize=self.label_size,
         )
         self.ax.set_title(f"one vane segment at θ = {angle_deg:.0f}° (§4.4)")
         return seg
@@ -350,6 +351,11 @@ def _steady_range(current, wanted):
 
 _EXPLORER_CLASS = None
 
+#: The explorer's slider widths, CSS px: label boxes, and what a track of MIN_SLIDER_TRACK_PX (200) needs with the readout and margins.
+_POINT_LABEL_PX = 50
+_SEGMENT_LABEL_PX = 70
+_TRACK_AND_READOUT_PX = 200 + 100 + 10
+
 
 def __getattr__(name):
     # ``LiftDragExplorer`` subclasses an ipywidgets class: build it on first use
@@ -369,7 +375,7 @@ def _explorer_class():
 def _make_explorer_class():
     import ipywidgets as widgets
 
-    from workbench.viz.apps import Blitter, app_figure, content_artists, show_png
+    from workbench.viz.apps import CSS_DPI, MIN_TEXT_PT, Blitter, app_figure, content_artists, enlarge_small_texts, show_png
 
     class LiftDragExplorer(widgets.VBox):
         """The §4.4 app: a bird's c_l, c_d curves with draggable points, and one segment.
@@ -399,6 +405,7 @@ def _make_explorer_class():
 
             self._load_bird = load_bird
             self._updating = False
+            self._listeners = []
             self.last_render_seconds = float("nan")
             self.png = b""
             names = list(available_birds())
@@ -412,13 +419,15 @@ def _make_explorer_class():
                 self._extra_birds[initial] = self.bird_data
                 names.append(initial)
 
-            self.figure = app_figure((11.0, 4.3), dpi=APP_DPI)
+            self.figure = app_figure((11.0, 4.8), dpi=APP_DPI)
             self.blitter = Blitter(self.figure)
             ax_curves, ax_segment = self.figure.subplots(1, 2, width_ratios=[1.35, 1.0])
             self.curve_panel = CoefficientPanel(ax_curves)
             self.segment_panel = SegmentPanel(ax_segment)
 
-            slider = dict(continuous_update=True, readout_format=".2f", layout=widgets.Layout(width="250px"))
+            # Every track >= MIN_SLIDER_TRACK_PX (issue 14): a short label box, the track, the readout.
+            slider = dict(continuous_update=True, readout_format=".2f", layout=widgets.Layout(width=f"{_SEGMENT_LABEL_PX + _TRACK_AND_READOUT_PX}px"),
+                          style={"description_width": f"{_SEGMENT_LABEL_PX}px"})
             self.bird = widgets.Dropdown(options=names, value=initial, description="bird")
             self.angle = widgets.FloatSlider(10.0, min=-90.0, max=90.0, step=1.0, description="θ (deg)",
                                              **(slider | {"readout_format": ".0f"}))
@@ -439,23 +448,29 @@ def _make_explorer_class():
             for w in (self.angle, self.speed, self.area):
                 w.observe(self._on_change, names="value")
 
-            points = widgets.HBox([
-                widgets.VBox([widgets.HTML("<b>lift points x<sub>i</sub></b> (angle °, c<sub>l</sub>)"), self.lift_box]),
-                widgets.VBox([widgets.HTML("<b>drag points y<sub>i</sub></b> (angle °, c<sub>d</sub>)"), self.drag_box]),
+            # Lift above drag, so that each point's two sliders have room for draggable tracks.
+            points = widgets.VBox([
+                widgets.HTML("<b>lift points x<sub>i</sub></b> (angle °, c<sub>l</sub>)"), self.lift_box,
+                widgets.HTML("<b>drag points y<sub>i</sub></b> (angle °, c<sub>d</sub>)"), self.drag_box,
             ])
             segment = widgets.VBox([widgets.HTML("<b>segment</b>"), self.angle, self.speed, self.area])
             super().__init__([widgets.HBox([self.bird, self.message]), self.output, widgets.HBox([points, segment])])
+            # Every text at 9 pt or more on screen (issue 14; 6-7.5 pt before): the point labels exist after a first update.
+            self.curve_panel.update(self.lift, self.drag, theta_deg=self.angle.value)
+            enlarge_small_texts(self.figure)
+            self.segment_panel.label_size = MIN_TEXT_PT * CSS_DPI / APP_DPI
             self.refresh(relayout=True)
 
         # -- sliders --------------------------------------------------------------------------
 
         def _build_point_sliders(self):
             def pair(prefix, i, angle, value, lo, hi):
-                layout = widgets.Layout(width="230px")
+                layout = widgets.Layout(width=f"{_POINT_LABEL_PX + _TRACK_AND_READOUT_PX}px")
+                style = {"description_width": f"{_POINT_LABEL_PX}px"}
                 a = widgets.FloatSlider(angle, min=-90.0, max=90.0, step=1.0, description=f"{prefix}{i} °",
-                                        readout_format=".0f", layout=layout, continuous_update=True)
+                                        readout_format=".0f", layout=layout, style=style, continuous_update=True)
                 v = widgets.FloatSlider(value, min=lo, max=hi, step=0.01, description="value",
-                                        readout_format=".2f", layout=layout, continuous_update=True)
+                                        readout_format=".2f", layout=layout, style=style, continuous_update=True)
                 a.observe(self._on_change, names="value")
                 v.observe(self._on_change, names="value")
                 return a, v
@@ -537,6 +552,16 @@ def _make_explorer_class():
             self.png = self.blitter.png()
             show_png(self.output, self.png)
             self.last_render_seconds = time.perf_counter() - start
+            for listener in self._listeners:
+                listener(self)
+
+        def on_curves(self, callback):
+            """Call ``callback(explorer)`` after every refresh: :attr:`lift`, :attr:`drag` and :attr:`bird_data` are then current.
+
+            How another app follows the edited points (lesson 04's whole-bird
+            app, :func:`workbench.viz.polar.explore_bird_polar`).
+            """
+            self._listeners.append(callback)
 
     return LiftDragExplorer
 

@@ -37,7 +37,9 @@ from workbench.errors import WorkbenchError
 from workbench.viz.apps import (  # noqa: F401 -- WidgetAppBox and content_artists stay importable from here
     WidgetAppBox,
     app_figure,
+    CSS_DPI,
     MIN_SLIDER_TRACK_PX,
+    MIN_TEXT_PT,
     content_artists,
     enlarge_small_texts,
     error_html,
@@ -450,6 +452,7 @@ class BlendPanel:
         # steady: keep the y-ranges under small changes (steady_ylim), for a blitting app
         self.steady = steady
         self.ax_q, self.ax_qdot, self.n = ax_q, ax_qdot, n
+        self.title_size = 10.0  #: the title's font size (points), kept across updates; an app raises it to read at 9 pt
         self.lines = {}
         for ax in (ax_q, ax_qdot):
             region = ax.axvspan(0, 1, color="0.93", lw=0)
@@ -504,7 +507,7 @@ class BlendPanel:
             steady_ylim(ax, ax.get_ylim(), *shown) if self.steady else fit_ylim(ax, *shown)
         for text, x in zip(self.mark_texts, (ts, t_transition, te)):
             text.set_x(x)
-        self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s, {weight} weight", fontsize=10, pad=16)
+        self.ax_q.set_title(f"Figure 6: blending two beats (§4.3), {dof_label(dof)}, $t_b$ = {tb:.3f} s, {weight} weight", fontsize=self.title_size, pad=16)
         return blended
 
 
@@ -877,19 +880,21 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
     fig.subplots_adjust(left=0.08, right=0.8, bottom=0.09, top=0.9, hspace=0.1)
     ax_q.tick_params(labelbottom=False)
     panel = BlendPanel(ax_q, ax_qdot, steady=True)
+    enlarge_small_texts(fig)  # legend, marks, ticks and labels at 9 pt or more on screen (issue 14: 6.7-8.3 pt)
+    panel.title_size = MIN_TEXT_PT * CSS_DPI / APP_DPI
 
     defaults = {"A": wb.WingbeatParams(), "B": _default_second_beat()}
     controls, columns = {}, []
     for name, beat in defaults.items():
         own = {
-            f"{name}_dihedral_down": slider(f"{name}: u1 down", beat.left.dihedral.down, 0.0, 1.0),
-            f"{name}_dihedral_up": slider(f"{name}: u1 up", beat.left.dihedral.up, 0.0, 1.0),
-            f"{name}_duration": slider(f"{name}: u_T (s)", beat.duration, 0.05, 1.0),
-            f"{name}_alpha": slider(f"{name}: u_α = u_β", beat.alpha, *wb.DOWNSTROKE_FRACTION_RANGE),
+            f"{name}_dihedral_down": _blend_slider(f"{name}: u1 down", beat.left.dihedral.down, 0.0, 1.0),
+            f"{name}_dihedral_up": _blend_slider(f"{name}: u1 up", beat.left.dihedral.up, 0.0, 1.0),
+            f"{name}_duration": _blend_slider(f"{name}: u_T (s)", beat.duration, 0.05, 1.0),
+            f"{name}_alpha": _blend_slider(f"{name}: u_α = u_β", beat.alpha, *wb.DOWNSTROKE_FRACTION_RANGE),
         }
         controls.update(own)
         columns.append(widgets.VBox([widgets.HTML(f"<b>beat {name}</b>"), *own.values()]))
-    controls["tb"] = slider("t_b (s)", 0.06, 0.005, 0.3, step=0.005, fmt=".3f")
+    controls["tb"] = _blend_slider("t_b (s)", 0.06, 0.005, 0.3, step=0.005, fmt=".3f")
     controls["dof"] = widgets.Dropdown(options=[(dof_label(d), d) for d in wb.CONTROLLED_DOFS], value=dof, description="DOF")
     controls["weight"] = widgets.ToggleButtons(
         options=[("quintic (C2)", "quintic"), ("linear w = x", "linear")], value="quintic", description="weight",
@@ -908,9 +913,19 @@ def explore_blending(limits=wb.DEFAULT_LIMITS, dof="shoulder_dihedral_left"):
         panel.update(first, second, limits, dof_name, tb, weight)
         app.readout.value = _jumps_html(blend_jumps(first, second, limits, tb, weight=weight), dof_name, weight)
 
-    blend_column = widgets.VBox([widgets.HTML("<b>blend</b>"), controls["tb"], controls["dof"], controls["weight"]])
+    blend_row = widgets.VBox([widgets.HTML("<b>blend</b>"), widgets.HBox([controls["tb"], controls["dof"]]), controls["weight"]])
     # The curves, spans, marks and legends are redrawn over the cached axes (blitting, WidgetAppBox).
-    return make_app(fig, controls, update, [widgets.HBox([*columns, blend_column])], moving=content_artists(fig))
+    # Beats A and B side by side and the blend below: three columns left 120-160 px slider tracks (issue 14).
+    return make_app(fig, controls, update, [widgets.HBox(columns), blend_row], moving=content_artists(fig))
+
+
+#: The blending app's sliders: a label box of BLEND_LABEL_PX, then a track of at least MIN_SLIDER_TRACK_PX.
+BLEND_LABEL_PX = 110
+
+
+def _blend_slider(description, value, lo, hi, step=0.01, fmt=".2f"):
+    width = BLEND_LABEL_PX + MIN_SLIDER_TRACK_PX + SLIDER_CHROME_PX + 10
+    return slider(description, value, lo, hi, step, fmt, width=f"{width}px", label_width=f"{BLEND_LABEL_PX}px")
 
 
 def _jumps_html(jumps: BlendJumps, dof: str, weight: str = "quintic") -> str:
