@@ -170,6 +170,18 @@ def test_resume_refuses_another_run(tmp_path, eagle_sim):
         synthesis.synthesize("eagle", "eagle-cruise", iterations=3, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=eagle_sim)
 
 
+def test_resume_refuses_a_bird_edited_in_memory(tmp_path, eagle_sim):
+    """Bird.with_curves keeps the file's path (and hash): the checkpoint must still tell the edited bird apart."""
+    synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, simulator=eagle_sim)
+    points = list(eagle_sim.bird.lift_points_deg)
+    points[3] = (points[3][0] - 3.0, points[3][1])  # x3 three degrees earlier
+    edited = build(eagle_sim.bird.with_curves(lift=points), mode="numpy")
+    with pytest.raises(synthesis.CheckpointError, match="bird_edited"):
+        synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=edited)
+    again = synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=eagle_sim)
+    assert len(again.beats) == 1, "the unedited bird still resumes its own checkpoint"
+
+
 def test_a_climb_too_steep_is_reported_not_a_crash(tmp_path, eagle_sim):
     """§7: a bird asked to climb steeply at speed loses speed and altitude; the run says so and ends normally."""
     text = (Path(load_scenario("eagle-cruise").source)).read_text()

@@ -327,6 +327,15 @@ def _file_hash(path) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()[:16] if path and Path(path).is_file() else ""
 
 
+def _edit_digest(bird: Bird) -> str:
+    """A digest of ``bird`` when it is not what its file says (edited in memory, e.g. :meth:`Bird.with_curves`), else ``""``."""
+    try:
+        same = repr(load_bird(bird.path)) == repr(bird)
+    except Exception:  # noqa: BLE001 - no readable file behind it (a Bird built by hand): only its contents identify it
+        same = False
+    return "" if same else hashlib.sha256(repr(bird).encode()).hexdigest()[:16]
+
+
 # --- the result --------------------------------------------------------------------------
 
 
@@ -495,7 +504,10 @@ def synthesize(
             "settings": settings.fingerprint(),
             # The C feather kernel's last bits differ from the traced one's: a run resumes on the kernel it began with.
             "simulator": sim.cache_key + ("|feather_kernel=c" if getattr(sim, "feather_kernel", "casadi") == "c" else ""),
-        },
+        }
+        # A bird edited in memory (its file's hash unchanged) flies another flight; only then is the key added,
+        # so checkpoints of file birds written before it stay resumable.
+        | ({"bird_edited": digest} if out is not None and (digest := _edit_digest(sim.bird)) else {}),
         sort_keys=True,
     )
     out = Path(out) if out is not None else None
