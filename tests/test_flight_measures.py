@@ -5,6 +5,7 @@ path's own speed, curvature and slope for the cruise beats, hand-made beat
 records for the counts.
 """
 
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy
@@ -120,3 +121,69 @@ def test_beat_power_is_the_positive_joint_work_per_second():
     assert speed == pytest.approx([numpy.mean(velocity[1:6, 0]), numpy.mean(velocity[6:11, 0])], rel=1e-12)
     empty = results.beat_mechanical_power(_power_result(torques, rates, times, [], velocity))
     assert empty[0].size == 0 and empty[1].size == 0
+
+
+# --- issue 12's goals on a summary ---------------------------------------------------------
+
+
+def _goal_summary(**changes):
+    summary = {
+        "scenario": "eagle-full", "status": "reached_end", "beats": 30, "beats_off_path": 0, "cruise_beats": 10,
+        "cruise_beats_at_a_duration_bound": 1, "cruise_wingbeat_frequency_hz": 3.0, "reference": {"pennycuick_1996_hz": 2.857},
+        "strouhal_number": 0.25, "final_speed_error_m_per_s": 0.9, "max_sink_below_path_m": 0.8, "max_bank_error_deg": 19.0,
+        "max_bank_deg": 45.0,
+    }  # fmt: skip
+    return summary | changes
+
+
+def _met(summary):
+    return {g.name: g.met for g in results.fidelity_goals(summary)}
+
+
+def test_a_flight_within_every_goal_meets_them_all():
+    goals = results.fidelity_goals(_goal_summary())
+    assert all(g.met is True for g in goals), goals
+    ratio = next(g for g in goals if g.name.startswith("cruise frequency"))
+    assert ratio.value == pytest.approx(3.0 / 2.857)
+
+
+@pytest.mark.parametrize(
+    "change, goal",
+    [
+        ({"cruise_wingbeat_frequency_hz": 3.6}, "cruise frequency / Pennycuick 1996"),  # 1.26x
+        ({"cruise_wingbeat_frequency_hz": 2.2}, "cruise frequency / Pennycuick 1996"),  # 0.77x
+        ({"cruise_beats_at_a_duration_bound": 2}, "cruise beats at a duration bound"),  # 20 %
+        ({"strouhal_number": 0.13}, "cruise Strouhal number"),
+        ({"final_speed_error_m_per_s": -1.2}, "end speed - path's (m/s)"),
+        ({"max_sink_below_path_m": 1.05}, "sink below the path (m)"),
+        ({"max_bank_error_deg": 21.0}, "bank - path's (deg)"),
+        ({"max_bank_deg": 93.0}, "bank (deg)"),
+        ({"status": "ended_off_path"}, "on the path"),
+        ({"beats_off_path": 3}, "on the path"),
+    ],
+)
+def test_each_goal_fails_alone(change, goal):
+    met = _met(_goal_summary(**change))
+    assert met[goal] is False and all(v is True for k, v in met.items() if k != goal), met
+
+
+def test_goals_apply_only_to_the_flights_they_are_about():
+    cruise = _met(_goal_summary(scenario="eagle-cruise", final_speed_error_m_per_s=3.0, max_sink_below_path_m=5.0))
+    assert cruise["end speed - path's (m/s)"] is None and cruise["sink below the path (m)"] is None
+    takeoff = _met(_goal_summary(scenario="eagle-takeoff", cruise_beats=0, cruise_wingbeat_frequency_hz=5.8))
+    assert takeoff["cruise frequency / Pennycuick 1996"] is None and takeoff["cruise Strouhal number"] is None
+    assert takeoff["sink below the path (m)"] is True and _met(_goal_summary(scenario="eagle-perch", max_sink_below_path_m=2.0))["sink below the path (m)"] is False
+    unknown = _met(_goal_summary(strouhal_number=float("nan"), max_bank_error_deg=None))
+    assert unknown["cruise Strouhal number"] is None and unknown["bank - path's (deg)"] is None
+
+
+def test_goals_read_a_shipped_summary_file():
+    import json
+
+    summary = json.loads((Path(__file__).resolve().parents[1] / "lessons" / "data" / "flights" / "eagle-full" / "summary.json").read_text())
+    goals = {g.name: g for g in results.fidelity_goals(summary)}
+    ratio = goals["cruise frequency / Pennycuick 1996"]
+    assert ratio.value == pytest.approx(summary["cruise_wingbeat_frequency_hz"] / summary["reference"]["pennycuick_1996_hz"])
+    assert ratio.met == (0.8 <= ratio.value <= 1.25)
+    assert goals["sink below the path (m)"].value == summary["max_sink_below_path_m"]
+    assert all(g.met is not None for g in goals.values()), "a full path: every goal applies"

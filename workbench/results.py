@@ -50,6 +50,8 @@ __all__ = [
     "flight_trajectory",
     "flight_segment",
     "cruise_frequency",
+    "Goal",
+    "fidelity_goals",
 ]
 
 #: Version of the results files this code writes (``flight.npz`` + ``summary.json``).
@@ -591,6 +593,59 @@ def summarize(result) -> dict:
     if result.weights is not None:
         summary["weights"] = {f"w_{k[2:]}": float(w) for k, w in zip(TERMS, result.weights)}
     return summary
+
+
+class Goal(NamedTuple):
+    """One of issue 12's goals for a flight that looks like a bird's, checked on a summary."""
+
+    name: str
+    value: float | None  #: the measured number (None when the summary lacks it)
+    target: str  #: what the goal asks, in words
+    met: bool | None  #: None when the goal does not apply to this flight
+
+
+#: Suffixes of the scenario names each path-specific goal applies to.
+_LANDING_KINDS = ("-landing", "-full")
+_TAKEOFF_KINDS = ("-takeoff", "-full", "-perch")
+
+
+def fidelity_goals(summary: dict) -> list[Goal]:
+    """Issue 12's goals checked on a flight's summary (:func:`summarize`, or a ``summary.json`` read back).
+
+    The frequency goals (0.8-1.25x Pennycuick 1996, at most 10 % of the
+    cruise beats at a duration bound, Strouhal 0.2-0.4) apply where the flight
+    has cruise beats (:func:`cruise_beats`); the landing's end speed (within 1 m/s of the path's) to
+    scenarios named ``*-landing`` and ``*-full``; the sink below the path
+    (at most 1 m) to takeoffs, perch departures and full paths; the path
+    followed (the end reached, no beat off the path) and the bank (within
+    20 deg of the path's, never past 90 deg) to every flight.
+    """
+    name = str(summary.get("scenario", ""))
+    cruise = int(summary.get("cruise_beats") or 0)
+
+    def number(key):
+        v = summary.get(key)
+        return None if v is None or not math.isfinite(float(v)) else float(v)
+
+    def check(goal, value, target, ok, applies=True):
+        return Goal(goal, value, target, None if not applies or value is None else bool(ok(value)))
+
+    f, f_p = number("cruise_wingbeat_frequency_hz"), (summary.get("reference") or {}).get("pennycuick_1996_hz")
+    ratio = f / float(f_p) if f is not None and f_p else None
+    at_bound = int(summary.get("cruise_beats_at_a_duration_bound") or 0) / cruise if cruise else None
+    end_error = number("final_speed_error_m_per_s")
+    bank, bank_error = number("max_bank_deg"), number("max_bank_error_deg")
+    return [
+        check("on the path", float(summary.get("beats_off_path") or 0), "reached the end, no beat off the path",
+              lambda v: summary.get("status") == "reached_end" and v == 0),
+        check("cruise frequency / Pennycuick 1996", ratio, "0.8-1.25", lambda v: 0.8 <= v <= 1.25, cruise > 0),
+        check("cruise beats at a duration bound", at_bound, "at most 10 %", lambda v: v <= 0.1, cruise > 0),
+        check("cruise Strouhal number", number("strouhal_number"), "0.2-0.4", lambda v: 0.2 <= v <= 0.4, cruise > 0),
+        check("end speed - path's (m/s)", end_error, "within 1 m/s", lambda v: abs(v) <= 1.0, name.endswith(_LANDING_KINDS)),
+        check("sink below the path (m)", number("max_sink_below_path_m"), "at most 1 m", lambda v: v <= 1.0, name.endswith(_TAKEOFF_KINDS)),
+        check("bank - path's (deg)", bank_error, "within 20 deg", lambda v: v <= 20.0),
+        check("bank (deg)", bank, "below 90 deg", lambda v: v < 90.0),
+    ]
 
 
 def _stack(rows, fill=None):

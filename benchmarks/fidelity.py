@@ -1,0 +1,102 @@
+"""Does the flight look like a bird's? Issue 12's goals over scenarios and seeds (``results.fidelity_goals``).
+
+    python benchmarks/fidelity.py eagle-cruise eagle-perch --seeds 0 1 2
+    python benchmarks/fidelity.py eagle-perch --f-ref-scale 0.7 1 1.3       # does f follow the file's reference?
+    python benchmarks/fidelity.py raven-landing --weight w_v=100 --iterations 300
+    python benchmarks/fidelity.py eagle-full --json > fidelity.jsonl
+
+Each run is a real synthesis (the paper's E unless ``--weight`` replaces
+weights, 1000 iterations per beat, both cores); a scenario takes 1-6 minutes
+on this 2-core machine. Per run it prints the goals, each with its number
+and ``ok`` / ``MISS`` (``-`` where the goal does not apply to that path),
+then one line per goal: how many runs met it. ``--f-ref-scale`` scales the
+bird file's reference wingbeat frequency (which sets the default beat's
+duration and the search's duration bounds, 0.5-1.5 periods): issue 12 asks
+that ±30 % move the cruise frequency by at most 10 %. ``--json`` prints one
+JSON object per run instead (the summary's figures and the goals).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import time
+
+from workbench import results, synthesis
+from workbench.birds import load_bird
+from workbench.path import load_scenario
+from workbench.simulate import build
+
+
+def _bird(scenario, scale: float):
+    bird = load_bird(scenario.bird)
+    if scale == 1.0:
+        return bird
+    reference = dataclasses.replace(bird.reference, wingbeat_frequency=scale * bird.reference.wingbeat_frequency)
+    return dataclasses.replace(bird, reference=reference)
+
+
+def run(name: str, seed: int, scale: float, iterations: int, weights: dict | None) -> dict:
+    scenario = load_scenario(name)
+    bird = _bird(scenario, scale)
+    started = time.perf_counter()
+    result = synthesis.synthesize(bird, scenario, iterations=iterations, seed=seed, weights=weights, simulator=build(bird))
+    summary = result.summary()
+    goals = results.fidelity_goals(summary)
+    return {
+        "scenario": name, "seed": seed, "f_ref_scale": scale, "f_ref_hz": float(bird.reference.wingbeat_frequency),
+        "iterations": iterations, "weights": weights, "wall_s": round(time.perf_counter() - started, 1),
+        "cruise_wingbeat_frequency_hz": summary["cruise_wingbeat_frequency_hz"], "pennycuick_1996_hz": summary["reference"]["pennycuick_1996_hz"],
+        "frequencies_hz": [round(float(f), 3) for f in result.frequencies()],
+        "goals": [g._asdict() for g in goals],
+    }  # fmt: skip
+
+
+def _mark(goal) -> str:
+    return "-" if goal["met"] is None else "ok" if goal["met"] else "MISS"
+
+
+def _value(goal) -> str:
+    v = goal["value"]
+    return "n/a" if v is None else f"{v:.3g}"
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("scenarios", nargs="+")
+    parser.add_argument("--seeds", type=int, nargs="+", default=[0])
+    parser.add_argument("--f-ref-scale", type=float, nargs="+", default=[1.0], metavar="X")
+    parser.add_argument("--iterations", type=int, default=1000)
+    parser.add_argument("--weight", action="append", default=[], metavar="w_x=VALUE", help="replace an objective weight (as workbench fly)")
+    parser.add_argument("--json", action="store_true")
+    args = parser.parse_args(argv)
+    weights = None
+    if args.weight:
+        try:
+            weights = {k.strip(): float(v) for k, v in (w.split("=", 1) for w in args.weight)}
+        except ValueError:
+            parser.error(f"--weight takes w_x=VALUE, got {args.weight}")
+    runs = []
+    for name in args.scenarios:
+        for scale in args.f_ref_scale:
+            for seed in args.seeds:
+                r = run(name, seed, scale, args.iterations, weights)
+                runs.append(r)
+                if args.json:
+                    print(json.dumps(r), flush=True)
+                    continue
+                f, f_p = r["cruise_wingbeat_frequency_hz"], r["pennycuick_1996_hz"]
+                print(f"{name}, seed {seed}, f_ref {r['f_ref_hz']:.3g} Hz: cruise {f:.2f} Hz (Pennycuick {f_p:.2f}), {r['wall_s']:.0f} s", flush=True)
+                for g in r["goals"]:
+                    print(f"    {_mark(g):4s} {g['name']:36s} {_value(g):>8s}   ({g['target']})", flush=True)
+    if not args.json and len(runs) > 1:
+        print("goals met (of the runs they apply to):")
+        for i, g in enumerate(runs[0]["goals"]):
+            applies = [r["goals"][i]["met"] for r in runs if r["goals"][i]["met"] is not None]
+            print(f"    {g['name']:36s} {sum(applies)} of {len(applies)}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
