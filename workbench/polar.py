@@ -137,8 +137,24 @@ def _curves(bird: Bird, lift, drag):
 # --- the glide polar -----------------------------------------------------------------------------
 
 
+class _OnBasis:
+    """What :class:`GlidePolar` and :class:`TetheredForces` share: their poses' forces for curves that can be swapped."""
+
+    def with_curves(self, lift=None, drag=None):
+        """The same poses for other curves (or points; :meth:`Bird.with_curves` checks them); ``None`` keeps this one's."""
+        lift = self.lift_curve if lift is None else lift
+        drag = self.drag_curve if drag is None else drag
+        lift, drag = _curves(self.bird, lift, drag)
+        return dataclasses.replace(self, lift_curve=lift, drag_curve=drag)
+
+    @functools.cached_property
+    def force(self) -> _numpy.ndarray:
+        """Total aerodynamic force at each pose (an angle of the polar, a sample of the beat), (n, 3), world, N."""
+        return self.basis.forces(self.lift_curve, self.drag_curve)
+
+
 @dataclasses.dataclass(frozen=True, eq=False)
-class GlidePolar:
+class GlidePolar(_OnBasis):
     """The whole bird's lift and drag with its wings spread, over the angle of attack (:func:`glide_polar`).
 
     Attributes
@@ -161,18 +177,6 @@ class GlidePolar:
     drag_curve: CoefficientCurve
     basis: AeroBasis
     bird: Bird
-
-    def with_curves(self, lift=None, drag=None) -> "GlidePolar":
-        """The same polar for other curves (or points; :meth:`Bird.with_curves` checks them); ``None`` keeps this one's."""
-        lift = self.lift_curve if lift is None else lift
-        drag = self.drag_curve if drag is None else drag
-        lift, drag = _curves(self.bird, lift, drag)
-        return dataclasses.replace(self, lift_curve=lift, drag_curve=drag)
-
-    @functools.cached_property
-    def force(self) -> _numpy.ndarray:
-        """Total aerodynamic force at each angle (P, 3), world, N."""
-        return self.basis.forces(self.lift_curve, self.drag_curve)
 
     @property
     def lift(self) -> _numpy.ndarray:
@@ -245,7 +249,7 @@ def glide_polar(bird="eagle", angles_deg=DEFAULT_GLIDE_ANGLES_DEG, speed=None) -
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class TetheredForces:
+class TetheredForces(_OnBasis):
     """A wingbeat's aerodynamic force on the bird held in the stream (:func:`tethered_forces`), world frame.
 
     Attributes
@@ -270,18 +274,6 @@ class TetheredForces:
     drag_curve: CoefficientCurve
     basis: AeroBasis
     bird: Bird
-
-    def with_curves(self, lift=None, drag=None) -> "TetheredForces":
-        """The same beat for other curves (or points, checked by :meth:`Bird.with_curves`); ``None`` keeps this one's."""
-        lift = self.lift_curve if lift is None else lift
-        drag = self.drag_curve if drag is None else drag
-        lift, drag = _curves(self.bird, lift, drag)
-        return dataclasses.replace(self, lift_curve=lift, drag_curve=drag)
-
-    @functools.cached_property
-    def force(self) -> _numpy.ndarray:
-        """Total aerodynamic force at each sample (n, 3), N."""
-        return self.basis.forces(self.lift_curve, self.drag_curve)
 
     @property
     def lift(self) -> _numpy.ndarray:
