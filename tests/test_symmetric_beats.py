@@ -79,3 +79,37 @@ def test_asymmetric_beats_keep_the_tail_twist_free():
     assert not p.symmetric
     i = p.names.index("u7")
     assert p.lower[i] == 0.0 and p.upper[i] == 1.0
+
+
+def test_symmetrize_removes_a_lateral_disturbance_and_keeps_the_rest(cruise_problem):
+    from workbench.symmetry import MirrorCoordinates
+
+    sim = cruise_problem.simulator
+    mirror = MirrorCoordinates(sim)
+    x = cruise_problem.simulate(cruise_problem.x_start).states[-1].copy()  # a symmetric state after one beat
+    assert mirror.asymmetry(x) < 1e-12
+    disturbed = x.copy()
+    layout = sim.layout
+    disturbed[layout.LINEAR_VELOCITY.start + 1] += 1e-3  # sideways motion
+    disturbed[layout.joint_angle("shoulder_dihedral_right")] += 1e-3  # one wing off its mirror
+    disturbed[1] += 0.2  # 0.2 m sideways
+    assert mirror.asymmetry(disturbed) > 1e-4
+    fixed = mirror.symmetrize(disturbed, y=x[1])
+    assert mirror.asymmetry(fixed) < 1e-15
+    assert numpy.allclose(fixed, x, rtol=0, atol=1e-15), "back to the symmetric state the disturbance left"
+
+
+def test_a_long_planar_flight_is_projected_onto_symmetric_flight_after_every_beat():
+    """Rounding alone grew into a 10.8 deg bank on raven-perch (46 beats, 2026-12-24): each beat now starts symmetric."""
+    from workbench.symmetry import MirrorCoordinates
+
+    sim = build("raven")
+    result = synthesize("raven", "raven-cruise", SynthesisSettings(iterations=6, max_beats=4), simulator=sim)
+    mirror, traj = MirrorCoordinates(sim), result.trajectory
+    for b in result.beats[1:]:
+        k = int(numpy.argmin(numpy.abs(traj.times - b.restart)))
+        x = traj.states[k]
+        assert abs(traj.times[k] - b.restart) < 1e-9
+        lateral = [i for i in mirror.lateral if i != 1]  # sideways position: the path's plane, y = 0 here
+        assert numpy.all(x[lateral] == 0.0) and x[1] == 0.0, "exactly symmetric, not merely to rounding"
+        assert mirror.asymmetry(x) < 1e-15, "the right side mirrors the left"

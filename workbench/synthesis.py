@@ -75,6 +75,7 @@ from workbench.results import load as load_result
 from workbench.simulate import N_Y, Simulator, Trajectory, build, schedule_parameters
 from workbench.spatial import rotation_matrices
 from workbench.state import StateLayout
+from workbench.symmetry import MirrorCoordinates
 from workbench.wind import Wind
 from workbench.wingbeat import WingbeatParams, half_width_after
 
@@ -309,6 +310,20 @@ def _is_planar(scenario: Scenario) -> bool:
     return bool(off < 1e-9 and all(abs(_numpy.dot(w, side)) < 1e-12 for w in winds))
 
 
+def _mirror_plane(sim: Simulator, scenario: Scenario, symmetric: bool):
+    """``(MirrorCoordinates, y)`` for symmetric beats along a path in the world's x-z plane at ``y``, else None.
+
+    Symmetric beats cannot correct a sideways drift, and the bird's lateral
+    motion is unstable: the rounding of the two sides' sums alone would grow
+    into a roll (:mod:`workbench.symmetry`), so such a flight's state is
+    projected back onto symmetric flight after every beat.
+    """
+    points = _numpy.asarray(scenario.path.points, dtype=float)
+    if not symmetric or not _is_planar(scenario) or _numpy.ptp(points[:, 1]) > 1e-9:
+        return None
+    return MirrorCoordinates(sim), float(points[0, 1])
+
+
 def _nominal_time(path: FlightPath) -> float:
     s = _numpy.linspace(0.0, path.length, 401)
     v = _numpy.maximum(_numpy.asarray(path.speed(s), dtype=float), 0.5)
@@ -480,6 +495,7 @@ def synthesize(
     mass = float(bird.mass)
     f_ref = float(bird.reference.wingbeat_frequency)
     settings, symmetric, window, path = _setup(bird, scenario, settings)
+    mirror = _mirror_plane(sim, scenario, symmetric)
     end_margin = settings.end_margin
     time_limit = settings.time_limit_factor * _nominal_time(scenario.path) + 2.0 / f_ref
     path_end = float(path.closest(scenario.path.point(scenario.path.length)))
@@ -558,6 +574,9 @@ def synthesize(
         loop.prev_start, loop.prev = loop.T, record.beat
         loop.T = loop.T + record.duration
         loop.x, loop.t_s = traj.states[-1].copy(), float(traj.times[-1])
+        if mirror is not None:  # rounding must not grow into a roll that no symmetric beat can undo
+            loop.x = mirror[0].symmetrize(loop.x, mirror[1])
+            loop.states[-1][-1] = loop.x
         loop.s_hint = record.s
         loop.forward = _numpy.asarray(path.tangent(record.s), dtype=float)
         report("beat_end", record=loop.beats[-1])
