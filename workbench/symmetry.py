@@ -3,8 +3,9 @@
 A symmetric beat from a symmetric state stays symmetric, in exact arithmetic:
 the right wing mirrors the left, the trunk neither rolls, yaws nor slides
 sideways. In floating point the two sides' sums round differently, and a
-bird's lateral motion is unstable (measured: a raven's sideways offset grows
-from 1e-16 m about 3-fold per second in cruise, to a 10 deg bank after 6 s),
+bird's lateral motion is unstable (measured: a raven's sideways offset, from
+1e-16 m, grew e-fold every 0.3 s in cruise, and into a 10 deg bank over the
+6 s of raven-perch),
 so symmetric flight needs its state projected back onto the symmetric
 states now and then (:meth:`MirrorCoordinates.symmetrize`). The periodic
 trim beat (:mod:`workbench.optimize.periodic`) works in the symmetric half
