@@ -6,6 +6,10 @@ u7 = 0.444 ended 2.5 mm sideways with a 0.013 rad roll after one beat, and the s
 sideways (eagle-takeoff 0.21 m, eagle-cruise 0.10 m; an 8 s planar path 2.5 m), which a symmetric beat has no way
 to correct. With u7 at a straight tail the same beat stays in its plane to 1e-21 m, so the synthesis pins u7 there
 in symmetric beats (:meth:`JointLimits.straight_tail`), as the periodic trim beat does.
+
+Rounding breaks the symmetry too: the two sides' sums round differently and the bird's lateral motion is
+unstable, so over raven-perch's 46 beats a 1e-16 asymmetry grew into a 10.8 deg bank. The synthesis therefore
+projects the state onto symmetric flight after every beat (:mod:`workbench.symmetry`; the last two tests).
 """
 
 import dataclasses
