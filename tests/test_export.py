@@ -148,7 +148,7 @@ def test_the_meshes_normals_are_on_the_side_their_triangles_face(glb_at_saved_ra
     assert checked > 60
 
 
-@pytest.mark.parametrize("sample", [0, 57, 140])
+@pytest.mark.parametrize("sample", [0, 57, 110])  # of the 116 saved states
 def test_the_glb_poses_are_the_models_links_and_feather_corners(glb_at_saved_rate, flight, model, sample):
     """Node world matrices (composed from the file) against link_poses and FeatherGeometry, through the y-up axes."""
     gltf = pygltflib.GLTF2.load(str(glb_at_saved_rate))
@@ -239,7 +239,8 @@ def test_the_glb_holds_the_paths_as_lines_in_the_scenes_colours(glb_at_saved_rat
 def test_the_default_rate_gives_every_beat_its_samples_unless_the_saved_states_are_sparser(flight):
     shortest = float(flight.beat_durations.min())
     rate = export.export_rate(flight)
-    assert rate == math.ceil(export.SAMPLES_PER_BEAT / shortest) == 94 and rate * shortest >= export.SAMPLES_PER_BEAT
+    # the shipped eagle-cruise (regenerated 2026-12-24): its shortest beat lasts 278 ms
+    assert rate == math.ceil(export.SAMPLES_PER_BEAT / shortest) == 87 and rate * shortest >= export.SAMPLES_PER_BEAT
     sparrow = results.load(FLIGHTS / "sparrow-full")
     assert export.SAMPLES_PER_BEAT / float(sparrow.beat_durations.min()) > 600
     assert export.export_rate(sparrow) == pytest.approx(100.0)  # its saved rate, the most it has
@@ -257,7 +258,7 @@ def test_the_default_glb_samples_at_the_default_rate_and_ends_at_the_flights_end
     gltf = pygltflib.GLTF2.load(str(path))
     times = _accessor(gltf, gltf.animations[0].samplers[0].input)[:, 0].astype(float)
     duration = flight.times[-1] - flight.times[0]
-    np.testing.assert_allclose(times[:-1], np.arange(int(duration * 94) + 1) / 94, atol=1e-6)
+    np.testing.assert_allclose(times[:-1], np.arange(int(duration * 87) + 1) / 87, atol=1e-6)
     assert times[-1] == pytest.approx(duration, abs=1e-6)
     # Between saved states: the trunk's orientation slerped, the joints' angles linear (checked against scipy's Slerp).
     k = 7
@@ -339,7 +340,7 @@ def _bvh_positions(joints, row) -> dict[str, np.ndarray]:
 def test_the_bvh_reads_back_as_the_models_eleven_links(tmp_path, flight, model, rate):
     path = export.write_bvh(CRUISE, tmp_path / "cruise.bvh", rate=rate)
     joints, end_sites, frames, frame_time, motion = _read_bvh(path)
-    rate = rate or 94.0
+    rate = rate or 87.0
     assert [j[0] for j in joints if j[0] != "<end>"] == ["trunk", "upper_arm_left", "forearm_1_left", "forearm_2_left", "hand_left",
                                                        "upper_arm_right", "forearm_1_right", "forearm_2_right", "hand_right", "tail_1", "tail_2"]
     assert end_sites == 3  # the hands' and the tail's tips
@@ -389,7 +390,7 @@ def test_the_command_writes_both_formats_and_says_what_they_hold(tmp_path, capsy
     assert cli.main(["export", str(CRUISE), "--format", "glb", "--out", str(tmp_path / "a.glb")]) == 0
     assert cli.main(["export", str(CRUISE), "--format", "bvh", "--rate", "50", "--out", str(tmp_path / "a.bvh")]) == 0
     out = capsys.readouterr().out
-    assert "94 Hz, 24.1 samples per its shortest wingbeat" in out and "50 Hz" in out and "fewer than 24" in out
+    assert "87 Hz, 24.2 samples per its shortest wingbeat" in out and "50 Hz" in out and "fewer than 24" in out
     assert (tmp_path / "a.glb").stat().st_size > 100_000 and _read_bvh(tmp_path / "a.bvh")[3] == pytest.approx(0.02)
     copy = tmp_path / "sparrow"
     shutil.copytree(FLIGHTS / "sparrow-full", copy)
