@@ -610,6 +610,19 @@ def test_explorer_updates_one_figure_and_refuses_bad_points(capsys):
     capsys.readouterr()  # outside a kernel the Output widget prints its display() calls
 
 
+def test_the_end_points_angles_stay_at_plus_minus_90(capsys):
+    """x0, x4, y0, y2 span the angle of attack (§4.4; a bird file requires it): their angle sliders are fixed, the inner ones move."""
+    from workbench.viz.aero import explore_lift_and_drag
+
+    app = explore_lift_and_drag("eagle")
+    for sliders in (app.lift_sliders, app.drag_sliders):
+        angles = [a for a, _ in sliders]
+        assert [a.disabled for a in angles] == [True] + [False] * (len(angles) - 2) + [True]
+        assert (angles[0].value, angles[-1].value) == (-90.0, 90.0)
+        assert not any(v.disabled for _, v in sliders)
+    capsys.readouterr()
+
+
 def test_explorer_blits_the_same_picture_as_a_full_redraw(capsys):
     """The app redraws only the axes' contents over a cached picture: the result is the full figure."""
     import io
@@ -620,10 +633,10 @@ def test_explorer_blits_the_same_picture_as_a_full_redraw(capsys):
 
     app = explore_lift_and_drag("eagle")
     for _ in range(3):
-        app.lift_sliders[0][0].value += 1.0  # small moves keep the ranges: the fast path
+        app.lift_sliders[3][0].value += 1.0  # small moves keep the ranges: the fast path
     app.angle.value = 25.0
     full_draws = app.blitter.full_draws
-    app.lift_sliders[0][0].value += 1.0
+    app.lift_sliders[3][0].value += 1.0
     assert app.blitter.full_draws == full_draws, "the cached axes were reused"
     app.speed.value = 25.0  # new numbers in the segment's axis label, which is redrawn with the contents
     assert app.blitter.full_draws == full_draws

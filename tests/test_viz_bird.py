@@ -19,6 +19,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from widget_checks import assert_slider_tracks  # noqa: E402
 from workbench import aero  # noqa: E402
 from workbench.birds import available_birds, load_bird  # noqa: E402
 from workbench.errors import ParameterError  # noqa: E402
@@ -397,14 +398,7 @@ def test_feather_readout_is_readable():
 
 def test_skeleton_app_sliders_keep_a_draggable_track(capsys):
     """Lesson 05's 18 sliders: label, a track of >= 200 px, readout (issue 14: three columns left 114 px tracks)."""
-    from workbench.viz import wingbeat
-    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
     from workbench.viz.bird import explore_skeleton
 
-    app = explore_skeleton("eagle")
-    sliders = [c for c in app.controls.values() if hasattr(c, "readout_format")]
-    assert len(sliders) == 18
-    for control in sliders:
-        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
-        assert width - label - wingbeat.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (control.description, width, label)
+    assert_slider_tracks(explore_skeleton("eagle").controls.values(), count=18)
     capsys.readouterr()

@@ -13,6 +13,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
+from widget_checks import assert_slider_tracks
 from workbench import wingbeat as wb  # noqa: E402
 from workbench.errors import ParameterError  # noqa: E402
 from workbench.viz import wingbeat as viz  # noqa: E402
@@ -242,25 +243,13 @@ def test_blitting_apps_show_the_full_figure(make, capsys):
 
 def test_phase_app_sliders_keep_a_draggable_track():
     """A long label has a box of its own; what is left of the slider's width is the track (>= 200 px)."""
-    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
-
     app = viz.explore_phase_transform()
-    for name in ("u_alpha", "u_beta"):
-        control = app.controls[name]
-        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
-        assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (name, width, label)
+    assert_slider_tracks([app.controls[name] for name in ("u_alpha", "u_beta")], count=2)
 
 
 def test_blending_app_sliders_keep_a_draggable_track(capsys):
     """Lesson 03: each slider's label box plus a track of >= 200 px (issue 14's rule; three columns left 120-160 px)."""
-    from workbench.viz.apps import MIN_SLIDER_TRACK_PX
-
-    app = viz.explore_blending()
-    sliders = [c for c in app.controls.values() if hasattr(c, "readout_format")]
-    assert len(sliders) == 9
-    for control in sliders:
-        width, label = (int(v.removesuffix("px")) for v in (control.layout.width, control.style.description_width))
-        assert width - label - viz.SLIDER_CHROME_PX >= MIN_SLIDER_TRACK_PX, (control.description, width, label)
+    assert_slider_tracks(viz.explore_blending().controls.values(), count=9)
     capsys.readouterr()
 
 

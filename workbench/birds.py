@@ -56,6 +56,7 @@ from types import MappingProxyType
 from typing import TYPE_CHECKING, Mapping
 
 from workbench.errors import BirdFileError, ParameterError
+from workbench.extra_drag import ExtraDrag
 from workbench.files import DataFileReader, load_data_file
 from workbench.wingbeat import DURATION_RANGE, JOINT_DRIVES, LIMIT_FIELDS, JointLimits, WingbeatParams
 
@@ -87,6 +88,14 @@ SCHEMA: Mapping[str, tuple[str, ...]] = MappingProxyType(
 #: numbers (the paper's flight and optimization times exist only for its three
 #: birds). Read as ``None`` when absent.
 OPTIONAL_QUANTITIES: tuple[str, ...] = ("reference.flight_time_s", "reference.optimization_time_min")
+
+#: Tables a bird file may leave out, and the quantities each then holds (all
+#: required once the table is there). ``[extra_drag]``: the induced and body
+#: drag beyond the paper's feather model (:mod:`workbench.extra_drag`); without
+#: it the bird flies the paper's model.
+OPTIONAL_TABLES: Mapping[str, tuple[str, ...]] = MappingProxyType(
+    {"extra_drag": ("induced_power_factor", "body_frontal_area_m2", "body_drag_coefficient")}
+)
 
 #: Top-level strings that describe the bird (not literature values: no source).
 TEXT_FIELDS = ("name", "species", "description")
@@ -499,6 +508,9 @@ class Bird:
     feathers : FeatherParams
         The flight feathers (§4) (``None`` only for a Bird built by hand);
         :func:`workbench.feathers.build_feathers` makes the feather model.
+    extra_drag : workbench.extra_drag.ExtraDrag or None
+        The induced and body drag beyond the paper (the file's optional
+        ``[extra_drag]`` table); ``None``: the paper's feather-only model.
     sources : Mapping[str, str]
         Source of every quantity, keyed by its dotted field in the file
         (``sources["body.mass_kg"]``, ``sources["skeleton.hand.mass_kg"]``).
@@ -520,6 +532,7 @@ class Bird:
     skeleton: SkeletonParams
     sources: Mapping[str, str]
     feathers: FeatherParams | None = None
+    extra_drag: ExtraDrag | None = None
 
     @property
     def lift_points_deg(self) -> tuple[tuple[float, float], ...]:
@@ -953,8 +966,23 @@ class _Reader(DataFileReader):
         rows = {name: self.feather_row(feathers, name, time_step) for name in FEATHER_ROWS}
         return FeatherParams(segments=segments, **rows)
 
+    def extra_drag(self, span: float) -> ExtraDrag | None:
+        table = self.subtable(self.data, "", "extra_drag", OPTIONAL_TABLES["extra_drag"], required=False)
+        if table is None:
+            return None
+
+        def value(key, what, **bounds):
+            return self.number(f"extra_drag.{key}", self.sourced(table, "extra_drag", key), what, **bounds)
+
+        return ExtraDrag(
+            span=span,
+            induced_power_factor=value("induced_power_factor", "Pennycuick's induced power factor k (1.2; 0: no induced drag)", lo=0.0, hi=5.0),
+            body_frontal_area=value("body_frontal_area_m2", "the body's frontal area S_b (m²)", lo=0.0, hi=1.0),
+            body_drag_coefficient=value("body_drag_coefficient", "the body's drag coefficient C_Db (0.1; 0: no body drag)", lo=0.0, hi=2.0),
+        )
+
     def bird(self) -> Bird:
-        self.check_keys(self.data, (*TEXT_FIELDS, *SCHEMA, "skeleton", "feathers", *RESERVED_TABLES))
+        self.check_keys(self.data, (*TEXT_FIELDS, *SCHEMA, *OPTIONAL_TABLES, "skeleton", "feathers", *RESERVED_TABLES))
         name, species, description = (self.text(key) for key in TEXT_FIELDS)
         for key in RESERVED_TABLES:
             if key in self.data and not isinstance(self.data[key], dict):
@@ -969,6 +997,7 @@ class _Reader(DataFileReader):
         lift = self.curve("lift", LIFT_POINTS, "cl", -MAX_COEFFICIENT)
         drag = self.curve("drag", DRAG_POINTS, "cd", 0.0)  # drag never pushes forward
         weights = ObjectiveWeights(**{key: self.scalar("weights", key, f"weight {key}", lo=0.0) for key in SCHEMA["weights"]})
+        reference = self.reference()
         return Bird(
             name=name,
             species=species,
@@ -982,8 +1011,9 @@ class _Reader(DataFileReader):
             drag=drag,
             weights=weights,
             limits=self.limits(),
-            reference=self.reference(),
+            reference=reference,
             skeleton=self.skeleton(mass, k1_range, k2_range),
             feathers=self.feathers(time_step),
+            extra_drag=self.extra_drag(reference.span),
             sources=MappingProxyType(dict(self.sources)),
         )

@@ -56,6 +56,7 @@ import numpy
 from workbench.aero import AIR_DENSITY
 from workbench.birds import Bird, load_bird
 from workbench.errors import ParameterError
+from workbench.extra_drag import BODY_DRAG_COEFFICIENT, INDUCED_POWER_FACTOR, body_frontal_area  # one set of Pennycuick's constants
 from workbench.path import FlightPath, Scenario, load_scenario
 
 __all__ = [
@@ -188,19 +189,8 @@ def path_demands(bird, path, samples: int = 400, rho: float = AIR_DENSITY) -> Pa
 
 # --- Pennycuick's power curve (module docstring, "The power a real bird needs") ---------------
 
-#: ``k``, induced power over that of an ideal actuator disc (Pennycuick 2008, ch. 3; Flight's default).
-INDUCED_POWER_FACTOR = 1.2
-#: ``C_Db``, the body's drag coefficient on its frontal area (Pennycuick 2008, ch. 3; Flight's default since 2008).
-BODY_DRAG_COEFFICIENT = 0.1
 #: ``C_pro``: profile power is ``C_pro / AR`` times the absolute minimum power (Pennycuick 2008, ch. 3).
 PROFILE_POWER_CONSTANT = 8.4
-
-
-def body_frontal_area(mass: float) -> float:
-    """``S_b = 0.00813 m^0.666`` (m², ``m`` in kg): the body's frontal area, Pennycuick 2008's regression on frozen bodies."""
-    if not (mass > 0 and math.isfinite(mass)):
-        raise ParameterError("mass", mass, "a body mass > 0 (kg)")
-    return 0.00813 * float(mass) ** 0.666
 
 
 @dataclasses.dataclass(frozen=True)

@@ -148,9 +148,22 @@ class _OnBasis:
         return dataclasses.replace(self, lift_curve=lift, drag_curve=drag)
 
     @functools.cached_property
-    def force(self) -> _numpy.ndarray:
-        """Total aerodynamic force at each pose (an angle of the polar, a sample of the beat), (n, 3), world, N."""
+    def feather_force(self) -> _numpy.ndarray:
+        """The feathers' aerodynamic force at each pose (an angle of the polar, a sample of the beat), (n, 3), world, N (§4.4)."""
         return self.basis.forces(self.lift_curve, self.drag_curve)
+
+    @functools.cached_property
+    def force(self) -> _numpy.ndarray:
+        """Total aerodynamic force at each pose, (n, 3), world, N: the feathers' and, if the bird has it, the induced and body drag."""
+        return self.feather_force + _extra_drag(self.bird, self.feather_force, self.speed)
+
+
+def _extra_drag(bird: Bird, feather_force, speed):
+    """:mod:`workbench.extra_drag`'s force on a bird flying +x at ``speed`` through still air (zero without ``[extra_drag]``)."""
+    if bird.extra_drag is None:
+        return _numpy.zeros_like(feather_force)
+    airspeed = _numpy.broadcast_to(_numpy.asarray(speed, dtype=float)[..., None] * _numpy.array([1.0, 0.0, 0.0]), feather_force.shape)
+    return bird.extra_drag.force(feather_force, airspeed)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -188,26 +201,44 @@ class GlidePolar(_OnBasis):
         """Drag, along the stream (backward), N."""
         return -self.force[:, 0]
 
+    @functools.cached_property
+    def _glide(self) -> tuple[_numpy.ndarray, _numpy.ndarray]:
+        """``(U_glide (P,), total force there (P, 3))``: the airspeed at which the force equals the weight.
+
+        The feathers' force grows as ``U²``: ``F(U_g) = F(U) (U_g / U)²``. The
+        induced and body drag do not (:mod:`workbench.extra_drag`), so with them
+        ``U_g`` is found by fixed-point iteration on ``|F(U_g)| = W``.
+        """
+        magnitude = _numpy.linalg.norm(self.feather_force, axis=1)
+        glide = self.speed * _numpy.sqrt(self.weight / _numpy.where(magnitude > 0.0, magnitude, _numpy.nan))
+        for _ in range(30 if self.bird.extra_drag is not None else 0):
+            feathers = self.feather_force * ((glide / self.speed) ** 2)[:, None]
+            total = _numpy.linalg.norm(feathers + _extra_drag(self.bird, feathers, glide), axis=1)
+            glide = glide * (self.weight / total) ** 0.25  # a damped step toward |F| = W
+        feathers = self.feather_force * ((glide / self.speed) ** 2)[:, None]
+        return glide, feathers + _extra_drag(self.bird, feathers, glide)
+
     @property
     def glide_ratio(self) -> _numpy.ndarray:
-        """L / D: metres flown forward per metre of height lost in a steady glide (§4.4's forces)."""
-        return self.lift / self.drag
+        """L / D: metres flown forward per metre of height lost in a steady glide at each angle (§4.4's forces)."""
+        force = self._glide[1]
+        return force[:, 2] / -force[:, 0]
 
     @property
     def glide_speed(self) -> _numpy.ndarray:
-        """Airspeed of the steady glide at each angle, m/s: the force ∝ U² equals the weight, ``U √(W / |F|)``."""
-        resultant = _numpy.hypot(self.lift, self.drag)
-        return self.speed * _numpy.sqrt(self.weight / resultant)
+        """Airspeed of the steady glide at each angle, m/s: where the force equals the weight (``U √(W / |F|)`` for the feathers alone)."""
+        return self._glide[0]
 
     @property
     def sink_speed(self) -> _numpy.ndarray:
         """Sink rate of the steady glide, m/s: ``U_glide sin γ``, ``tan γ = D / L`` (NaN where L <= 0: no glide)."""
-        resultant = _numpy.hypot(self.lift, self.drag)
-        return _numpy.where(self.lift > 0.0, self.glide_speed * self.drag / resultant, _numpy.nan)
+        glide, force = self._glide
+        lift, drag = force[:, 2], -force[:, 0]
+        return _numpy.where(lift > 0.0, glide * drag / _numpy.hypot(lift, drag), _numpy.nan)
 
     def best_glide(self) -> tuple[float, float]:
         """``(angle_deg, L/D)`` of the largest glide ratio among the angles (lift > 0)."""
-        ratio = _numpy.where(self.lift > 0.0, self.glide_ratio, -_numpy.inf)
+        ratio = _numpy.where(self._glide[1][:, 2] > 0.0, self.glide_ratio, -_numpy.inf)
         k = int(_numpy.argmax(ratio))
         return float(self.angles_deg[k]), float(ratio[k])
 

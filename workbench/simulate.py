@@ -3,7 +3,9 @@
 One step (§3): PD targets ``q*``, ``q̇*`` from the beat (or a blended pair of
 beats, §4.3) at time ``t``; PD torques ``τ = k1 (q* - q) + k2 (q̇* - q̇)`` on
 the 14 tree joints; the tail spread's first-order law; the feathers'
-aerodynamic wrenches on every link (§4.4, with the wind); articulated-body
+aerodynamic wrenches on every link (§4.4, with the wind), plus on the trunk
+the induced and body drag of a bird whose file asks for it
+(:mod:`workbench.extra_drag`, beyond the paper); articulated-body
 forward dynamics with gravity; then the integrator. The same equations run
 on numpy (:meth:`Simulator.step`, the readable reference) and, traced with
 CasADi, as a compiled ``mapaccum`` chunk (:mod:`workbench.compiled`). In the
@@ -78,7 +80,7 @@ from workbench.errors import CompilationError, ParameterError, SimulationDiverge
 from workbench.model import BirdModel, bird_model
 from workbench.feathers import FeatherModel, FeatherModelProtocol, build_feathers
 from workbench.skeleton import TREE_DOFS, Skeleton, neutral_state
-from workbench.spatial import mm, rotation_matrices
+from workbench.spatial import mm, quat_to_rotation, rotation_matrices
 from workbench.state import StateLayout, state_names
 from workbench.wind import Gust, Wind, as_wind
 from workbench.wingbeat import CONTROLLED_DOFS, WingbeatParams, blended_targets, default_blend_half_width, half_width_after, targets
@@ -572,9 +574,21 @@ class Simulator:
         fext, frate, fstiff = self.feathers.evaluate(q, v, s, feat, wind)
         b = _numpy.asarray(self.feathers.backward_speeds(q, v, s, feat, wind), dtype=float)
         back = float(_numpy.max(b**2)) if b.size else 0.0
-        fext = _numpy.asarray(fext, dtype=float)
+        fext = _numpy.array(fext, dtype=float)
         force = _numpy.asarray(self._world_force(q, fext), dtype=float).reshape(3)
+        if self.bird.extra_drag is not None:
+            trunk, world = self._extra_drag(q, v, wind, force)
+            fext[0, 0:3] += _numpy.asarray(trunk, dtype=float).reshape(3)
+            force = force + _numpy.asarray(world, dtype=float).reshape(3)
         return fext, _numpy.asarray(frate, dtype=float).reshape(-1), _numpy.asarray(fstiff, dtype=float).reshape(-1), force, _numpy.array([back])
+
+    def _extra_drag(self, q, v, wind, wing_force):
+        """The induced and body drag (:mod:`workbench.extra_drag`): ``(on the trunk, trunk frame (3,), world (3,))``."""
+        R = quat_to_rotation(q[3:7])
+        airspeed = mm(R, v[0:3]) - wind  # the trunk origin's velocity through the air, world
+        world = self.bird.extra_drag.force(_flat3(wing_force), _flat3(airspeed))
+        world = world.T if np.is_casadi(world) else world
+        return mm(R.T, world), world
 
     def _world_force(self, q, fext):
         """Sum of the links' aerodynamic forces rotated to the world (3,)."""
@@ -638,7 +652,14 @@ class Simulator:
         qm, vm, sm, fm, wm = MX.sym("q", nq), MX.sym("v", nv), MX.sym("s"), MX.sym("f", nf), MX.sym("wind", 3)
         feathers_function = self.feathers.casadi_function() if feathers_function is None else feathers_function
         fext, frate, fstiff, back = feathers_function(qm, vm, sm, fm, wm)
-        aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, world_fn(qm, fext), back])
+        force = world_fn(qm, fext)
+        if self.bird.extra_drag is not None:  # on the trunk (body 0): one more SX function
+            ws, fs = SX.sym("wind", 3), SX.sym("force", 3)
+            extra_fn = _ca.Function("extra_drag", [q, v, ws, fs], list(self._extra_drag(q, v, ws, fs)))
+            trunk, world = extra_fn(qm, vm, wm, force)
+            fext = fext + _ca.vertcat(_ca.horzcat(trunk.T, _ca.MX.zeros(1, 3)), _ca.MX.zeros(nb - 1, 6))
+            force = force + world
+        aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, force, back])
 
         tau = SX.sym("tau", nv)
         qdot_fn = _ca.Function("qdot", [q, v], [configuration_derivative(q, v)])
@@ -909,6 +930,13 @@ class Simulator:
 
 
 _BUILT: "weakref.WeakKeyDictionary[BirdModel, dict]" = weakref.WeakKeyDictionary()
+
+
+def _flat3(x):
+    """A 3-vector as numpy ``(3,)`` or a CasADi row ``(1, 3)`` (what :mod:`workbench.np`'s vector functions take)."""
+    if np.is_casadi(x):
+        return x.T if x.shape == (3, 1) else x
+    return _numpy.asarray(x, dtype=float).reshape(3)
 
 
 def simulator(bird, mode: str = "auto", **options) -> Simulator:

@@ -464,11 +464,15 @@ def _make_explorer_class():
         # -- sliders --------------------------------------------------------------------------
 
         def _build_point_sliders(self):
-            def pair(prefix, i, angle, value, lo, hi):
+            def pair(prefix, i, angle, value, lo, hi, last):
                 layout = widgets.Layout(width=f"{_POINT_LABEL_PX + _TRACK_AND_READOUT_PX}px")
                 style = {"description_width": f"{_POINT_LABEL_PX}px"}
+                # The first and last points sit at -90 and 90 deg: the curve spans every angle of
+                # attack (§4.4), and a bird file requires it, so their angles stay put.
+                end = i in (0, last)
                 a = widgets.FloatSlider(angle, min=-90.0, max=90.0, step=1.0, description=f"{prefix}{i} °",
-                                        readout_format=".0f", layout=layout, style=style, continuous_update=True)
+                                        readout_format=".0f", layout=layout, style=style, continuous_update=True,
+                                        disabled=end, tooltip="fixed: the curve spans -90° to 90°" if end else "")
                 v = widgets.FloatSlider(value, min=lo, max=hi, step=0.01, description="value",
                                         readout_format=".2f", layout=layout, style=style, continuous_update=True)
                 a.observe(self._on_change, names="value")
@@ -483,8 +487,8 @@ def _make_explorer_class():
 
             lift_lo, lift_hi = value_range(self.lift, -4.0, 4.0)
             drag_lo, drag_hi = value_range(self.drag, 0.0, 3.0)
-            self.lift_sliders = [pair("x", i, a, v, lift_lo, lift_hi) for i, (a, v) in enumerate(self.lift.points)]
-            self.drag_sliders = [pair("y", i, a, v, drag_lo, drag_hi) for i, (a, v) in enumerate(self.drag.points)]
+            self.lift_sliders = [pair("x", i, a, v, lift_lo, lift_hi, len(self.lift.points) - 1) for i, (a, v) in enumerate(self.lift.points)]
+            self.drag_sliders = [pair("y", i, a, v, drag_lo, drag_hi, len(self.drag.points) - 1) for i, (a, v) in enumerate(self.drag.points)]
             self.lift_box.children = [widgets.HBox(p) for p in self.lift_sliders]
             self.drag_box.children = [widgets.HBox(p) for p in self.drag_sliders]
 
