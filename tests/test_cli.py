@@ -392,3 +392,21 @@ def test_fly_takes_a_weight(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr("workbench.simulate.build", _stop_at_build)
     assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--weight", "w_v=100", "--weight", "w_p=500", "--out", str(tmp_path)]) == 2
     assert "stopped at the build" in capsys.readouterr().err  # the weights passed every check
+
+
+def test_fly_extra_drag_builds_the_bird_with_it(tmp_path, capsys, monkeypatch):
+    """--extra-drag hands the simulator the bird with Pennycuick's induced and body drag; without it, the paper's bird."""
+    built = []
+
+    def record(bird, **options):
+        built.append(bird)
+        raise _Stop("stopped at the build")
+
+    monkeypatch.setattr("workbench.simulate.build", record)
+    for extra in ([], ["--extra-drag"]):
+        assert cli.main(["fly", "eagle", "--path", "eagle-cruise", *extra, "--out", str(tmp_path / str(len(extra)))]) == 2
+    from workbench.extra_drag import ExtraDrag
+
+    assert built[0].extra_drag is None
+    assert built[1].extra_drag == ExtraDrag.pennycuick(built[1].mass, built[1].reference.span)
+    capsys.readouterr()

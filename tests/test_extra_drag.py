@@ -10,6 +10,7 @@ glide polar against real birds' glide ratios.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi
@@ -139,6 +140,20 @@ def test_a_broken_table_names_its_field(old, new, field):
     assert "eagle-extra-drag.toml" in str(caught.value)
 
 
+def test_with_extra_drag_gives_the_tables_bird():
+    """Pennycuick's values through Bird.with_extra_drag equal a file's [extra_drag] table with them; None gives the paper's model back."""
+    edited = EAGLE.with_extra_drag()
+    assert edited.extra_drag == ExtraDrag.pennycuick(EAGLE.mass, SPAN) == DRAG
+    assert edited.extra_drag == dataclasses.replace(eagle_with().extra_drag, body_frontal_area=body_frontal_area(EAGLE.mass))
+    assert "Bird.with_extra_drag" in edited.sources["extra_drag.body_frontal_area_m2"]
+    assert edited.with_extra_drag(None).extra_drag is None
+    assert "extra_drag.induced_power_factor" not in edited.with_extra_drag(None).sources
+    custom = ExtraDrag(span=1.0, induced_power_factor=1.0)
+    assert EAGLE.with_extra_drag(custom).extra_drag is custom
+    with pytest.raises(ParameterError, match="extra_drag"):
+        EAGLE.with_extra_drag("textbook")
+
+
 # --- the simulator and the polar --------------------------------------------------------------
 
 
@@ -156,23 +171,46 @@ def test_the_compiled_step_runs_the_same_equations(simulators):
     numpy.testing.assert_allclose(a.aero_force, b.aero_force, rtol=0, atol=1e-9)
 
 
-def test_the_step_adds_the_extra_force_on_the_trunk(simulators):
-    """The step's aerodynamic force is the feathers' plus ExtraDrag.force at the trunk's airspeed; the trunk's body force carries it."""
+def test_the_feathers_meet_the_downwash_and_the_trunk_the_body_drag(simulators):
+    """The step's feathers see the wind plus ExtraDrag.downwash; the trunk's body force carries ExtraDrag.parasite; nothing else changes."""
     numpy_sim, _ = simulators
     paper = Simulator("eagle", mode="numpy")
     q, v, s, f = numpy_sim.layout.split(numpy_sim.initial_state(speed=11.9))
     v = v.copy()
     v[2] = -1.0  # sinking too: the airspeed is not along the trunk
     wind = numpy.array([1.0, -0.5, 0.3])
-    fext, _, _, force, _ = numpy_sim._aero_numpy(q, v, s, f, wind)
-    fext0, _, _, force0, _ = paper._aero_numpy(q, v, s, f, wind)
     R = numpy.asarray(quat_to_rotation(q[3:7]))
-    extra = numpy_sim.bird.extra_drag.force(force0, R @ v[0:3] - wind)
-    numpy.testing.assert_allclose(force, force0 + extra, rtol=1e-12, atol=1e-12)
-    numpy.testing.assert_allclose(fext[0, 0:3], fext0[0, 0:3] + R.T @ extra, rtol=1e-12, atol=1e-12)
+    airspeed = R @ v[0:3] - wind
+    weight = float(numpy_sim.skeleton.total_mass) * float(numpy.linalg.norm(numpy_sim.gravity))
+    extra = numpy_sim.bird.extra_drag
+    downwash, body = extra.downwash(airspeed, R[:, 2], weight), extra.parasite(airspeed)
+    fext, _, _, force, _ = numpy_sim._aero_numpy(q, v, s, f, wind)
+    fext0, _, _, force0, _ = paper._aero_numpy(q, v, s, f, wind + downwash)
+    numpy.testing.assert_allclose(force, force0 + body, rtol=1e-12, atol=1e-12)
+    numpy.testing.assert_allclose(fext[0, 0:3], fext0[0, 0:3] + R.T @ body, rtol=1e-12, atol=1e-12)
     numpy.testing.assert_array_equal(fext[1:], fext0[1:])
-    numpy.testing.assert_array_equal(fext[0, 3:], fext0[0, 3:])
-    assert extra[0] < 0.0
+    assert abs(numpy.dot(downwash, airspeed)) < 1e-12 and downwash[2] < 0.0  # across the flight, down
+    assert numpy.linalg.norm(downwash) == pytest.approx(1.2 * float(induced_speed(weight, numpy.linalg.norm(airspeed), extra.disc_area)))
+
+
+def test_the_downwash_makes_the_textbook_induced_drag_in_fast_flight():
+    """Fast flight, w ≪ V: a 40 m/s stream gets k W² / (½ ρ V² π b²) worth of downwash angle, k w / V."""
+    weight, speed = 36.0, 40.0
+    w = numpy.linalg.norm(DRAG.downwash(numpy.array([speed, 0.0, 0.0]), numpy.array([0.0, 0.0, 1.0]), weight))
+    textbook = INDUCED_POWER_FACTOR * weight**2 / (0.5 * AIR_DENSITY * speed**2 * math.pi * SPAN**2)
+    assert weight * w / speed == pytest.approx(textbook, rel=1e-3)  # L tan ε = the induced drag
+
+
+def test_the_tethered_beat_of_the_polar_is_the_simulators():
+    """workbench.polar's fast path and Simulator.tethered_beat agree with the extra drag too (downwash and body drag)."""
+    from workbench.polar import tethered_forces
+
+    bird = eagle_with()
+    fast = tethered_forces(bird, samples=8, pitch=0.1)
+    slow = Simulator(bird, mode="numpy").tethered_beat(bird.default_wingbeat(), samples=8, pitch=0.1)
+    numpy.testing.assert_allclose(fast.force, slow.force, rtol=1e-10, atol=1e-10)
+    paper = tethered_forces("eagle", samples=8, pitch=0.1)
+    assert fast.mean_thrust < paper.mean_thrust  # the wake and the body cost thrust
 
 
 def test_the_glide_polar_comes_down_to_a_real_eagles():
@@ -181,6 +219,43 @@ def test_the_glide_polar_comes_down_to_a_real_eagles():
     extra = glide_polar(eagle_with()).best_glide()[1]
     assert paper > 40.0
     assert 10.0 <= extra <= 20.0
+
+
+def _downwash_glide_ratios(bird, angles_deg):
+    """L/D of the steady glide at each angle with the feathers meeting the downwash (the simulator's form), U iterated to |F| = W."""
+    from workbench.model import bird_model, spread_pose
+    from workbench.polar import _pitched, _weight, aero_basis
+
+    model = bird_model(bird)
+    q0, spread = spread_pose(model.skeleton)
+    weight = _weight(model)
+    ratios = []
+    for angle in angles_deg:
+        q, forward = _pitched(q0, math.radians(angle))
+        speed = 10.0
+        for _ in range(20):
+            v = numpy.zeros(model.skeleton.tree.nv)
+            v[0:3] = speed * forward
+            air = numpy.array([speed, 0.0, 0.0])
+            wind = bird.extra_drag.downwash(air, numpy.array([0.0, 0.0, 1.0]), weight)
+            force = aero_basis(model, [(q, v, spread)], wind).forces(bird.lift, bird.drag)[0] + bird.extra_drag.parasite(air)
+            speed *= (weight / numpy.linalg.norm(force)) ** 0.4
+        assert numpy.linalg.norm(force) == pytest.approx(weight, rel=1e-3)
+        ratios.append(force[2] / -force[0])
+    return numpy.array(ratios)
+
+
+def test_the_polars_closed_form_glides_as_well_as_the_downwash():
+    """The rigid wing's closed form (the polar's) and the segments meeting the downwash (the simulator's) give the same best glide within 2 %.
+
+    The downwash also lowers every segment's angle of attack (a finite wing's
+    smaller lift slope), so the same L/D comes about 2° higher up the polar.
+    """
+    bird = eagle_with()
+    angles = numpy.arange(-2.0, 12.0, 1.0)
+    closed = glide_polar(bird, angles_deg=angles).best_glide()[1]
+    downwash = numpy.nanmax(_downwash_glide_ratios(bird, angles))
+    assert downwash == pytest.approx(closed, rel=0.02)
 
 
 def test_the_steady_glide_balances_the_weight():

@@ -585,6 +585,36 @@ class Bird:
             return self
         return dataclasses.replace(self, sources=MappingProxyType(sources), **changes)
 
+    def with_extra_drag(self, extra_drag="pennycuick") -> "Bird":
+        """This bird with the induced and body drag beyond the paper (:mod:`workbench.extra_drag`), or without it.
+
+        Parameters
+        ----------
+        extra_drag : "pennycuick", ExtraDrag or None
+            ``"pennycuick"`` (default): :meth:`ExtraDrag.pennycuick` for this
+            bird's mass and ``reference.span_m`` (what an ``[extra_drag]``
+            table with Pennycuick 2008's values gives); an :class:`ExtraDrag`
+            as it is; ``None``: the paper's feather-only model.
+
+        Returns
+        -------
+        Bird
+            A new, frozen bird (``sources`` notes the edit), for
+            :func:`workbench.simulate.build`, :func:`workbench.synthesis.synthesize`
+            or :func:`workbench.polar.glide_polar`.
+        """
+        if isinstance(extra_drag, str) and extra_drag == "pennycuick":
+            extra_drag = ExtraDrag.pennycuick(self.mass, self.reference.span)
+        elif extra_drag is not None and not isinstance(extra_drag, ExtraDrag):
+            raise ParameterError("extra_drag", extra_drag, '"pennycuick", a workbench.extra_drag.ExtraDrag or None')
+        sources = {k: v for k, v in self.sources.items() if not k.startswith("extra_drag.")}
+        if extra_drag is not None:
+            note = "edited (Bird.with_extra_drag): "
+            sources["extra_drag.induced_power_factor"] = note + f"k = {extra_drag.induced_power_factor:g} (Pennycuick 2008, ch. 3: 1.2)"
+            sources["extra_drag.body_frontal_area_m2"] = note + f"S_b = {extra_drag.body_frontal_area:.4g} m² (Pennycuick 2008, ch. 3: 0.00813 m^0.666)"
+            sources["extra_drag.body_drag_coefficient"] = note + f"C_Db = {extra_drag.body_drag_coefficient:g} (Pennycuick 2008, ch. 3: 0.1)"
+        return dataclasses.replace(self, extra_drag=extra_drag, sources=MappingProxyType(sources))
+
     def default_wingbeat(self) -> WingbeatParams:
         """A plausible cruise beat lasting one period of the reference frequency.
 

@@ -490,9 +490,12 @@ def fly_path(
     optimizer: str = "anneal",
     optimizer_options: dict | None = None,
     weights: dict | None = None,
+    extra_drag: bool = False,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
 
+    ``extra_drag``: fly the bird with Pennycuick's induced and body drag
+    (:meth:`Bird.with_extra_drag`) unless its file has an ``[extra_drag]`` table of its own.
     ``bird_name`` None: the bird the scenario is made for. ``out_dir`` None:
     ``results/<bird>/<scenario>``. A folder holding a previous run is refused
     unless ``resume`` (continue its checkpoint) or ``force`` (start afresh;
@@ -516,6 +519,8 @@ def fly_path(
     settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights)
     scenario = load_scenario(path_name)
     bird = load_bird(bird_name if bird_name is not None else scenario.bird)
+    if extra_drag and bird.extra_drag is None:
+        bird = bird.with_extra_drag()
     out_dir = Path(out_dir) if out_dir is not None else Path("results") / Path(str(bird_name or scenario.bird)).stem / Path(path_name).stem
     _check_out(out_dir, resume=resume, force=force)
     warning = _bird_warning(bird, scenario)
@@ -780,6 +785,9 @@ def _parser() -> argparse.ArgumentParser:
     fly_cmd.add_argument(
         "--weight", action="append", metavar="NAME=VALUE", help="an objective weight replacing the bird file's (section 5.1; repeatable), e.g. w_v=100"
     )
+    fly_cmd.add_argument(
+        "--extra-drag", action="store_true", help="add the induced and body drag the paper's feather model lacks (Pennycuick 2008; workbench.extra_drag)"
+    )
 
     compare_help = "fly the first wingbeats of a path once per optimizer from the same start; comparison.json and comparison.png"
     compare = commands.add_parser("compare", help=compare_help, description=compare_help)
@@ -861,7 +869,7 @@ def main(argv: list[str] | None = None) -> int:
             written = fly_path(
                 bird, args.path, args.out, seed=args.seed, iterations=args.iterations, resume=args.resume, force=args.force, workers=args.workers,
                 animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
-                weights=_weights(args.weight),
+                weights=_weights(args.weight), extra_drag=args.extra_drag,
             )
             complete = True
         elif args.command == "compare":

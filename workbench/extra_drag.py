@@ -7,33 +7,39 @@ Its eagle glides at L/D ≈ 47 (:func:`workbench.polar.glide_polar`) where real
 eagles glide at about 10–20, and it brakes poorly: a slow, lifting wing is
 what costs a bird most (Pennycuick 2008, ch. 3).
 
-:class:`ExtraDrag` adds both to the trunk as one whole-bird force, in the
-world frame, from the wings' total aerodynamic force ``F`` and the trunk's
-airspeed vector ``U`` (the trunk's velocity minus the wind):
+:class:`ExtraDrag` adds both, from actuator-disc momentum theory (Glauert;
+Pennycuick 2008, ch. 3) and Pennycuick's body drag:
 
-* **induced** (actuator-disc momentum theory, Glauert; Pennycuick 2008,
-  ch. 3). The lift ``L = |F⊥|`` (the part of ``F`` across ``U``) throws air
-  down through a disc of the span ``b``, area ``S_d = π b²/4``, at the
-  induced speed ``w``:
+* **the downwash** (:meth:`ExtraDrag.downwash`). To carry its weight ``W``
+  the bird throws air down through a disc of its span ``b``, area
+  ``S_d = π b²/4``, at the induced speed ``w``,
 
-      w² (V² + w²) = (L / (2 ρ S_d))²,   V = |U|,
+      w² (V² + w²) = (W / (2 ρ S_d))²,   V = |U| (the trunk's airspeed),
 
-  so the air meets the wing tilted down by ``ε = atan(k w / V)`` and the lift
-  tilts back by ``ε``: ``F⊥`` becomes ``F⊥ cos ε`` and a drag ``L sin ε``
-  acts against ``U``. For ``w ≪ V`` that drag is ``k L² / (½ ρ V² π b²)``,
-  the induced drag of flight mechanics; ``k`` is Pennycuick's induced power
-  factor (1.2: a real wing sheds a less even wake than the ideal disc).
-  Quasi-steady, as §4.4's forces: the wake follows the lift at once.
-* **parasite**: ``½ ρ V² S_b C_Db`` against ``U``, with Pennycuick 2008's
-  body frontal area ``S_b = 0.00813 m^0.666`` m² and ``C_Db = 0.1``
-  (:data:`BODY_DRAG_COEFFICIENT`, :func:`body_frontal_area`; :mod:`workbench.feasibility`'s power curve uses the same).
+  and every vane segment meets the air moving down by ``k w`` besides the
+  wind, across ``U`` in the bird's plane of symmetry. Each segment's flow
+  then comes from a little above, its lift tilts back, and the induced drag
+  follows from §4.4's own forces, segment by segment, flapping or gliding.
+  For ``w ≪ V`` it is ``k W² / (½ ρ V² π b²)``, the induced drag of flight
+  mechanics; ``k`` is Pennycuick's induced power factor (1.2: a real wing
+  sheds a less even wake than the ideal disc). The disc carries the weight,
+  as in Pennycuick's power curve, not the lift of the moment: a pull-up's or
+  a flare's extra lift makes no extra induced drag here. Quasi-steady, as
+  §4.4's forces.
+* **parasite drag** (:meth:`ExtraDrag.parasite`): ``½ ρ V² S_b C_Db``
+  against ``U`` on the trunk, with Pennycuick 2008's body frontal area
+  ``S_b = 0.00813 m^0.666`` m² (:func:`body_frontal_area`) and
+  ``C_Db = 0.1`` (:mod:`workbench.feasibility`'s power curve uses the same).
 
-The force acts at the trunk's origin: it changes the bird's speed and path,
-not its pitching (the moment of the wake's drag about the trunk is small
-against the wings'). A bird file turns it on with an ``[extra_drag]``
-table (:mod:`workbench.birds`); without one a bird flies the paper's model.
+A rigid wing in a steady glide carries the weight, and a uniform downwash
+tilts its whole lift ``L`` back by ``ε = atan(k w / V)``: :meth:`ExtraDrag.force`
+gives that closed form (the lift of the moment, ``L = |F⊥|``), which the glide
+polar uses for any coefficient curves (:mod:`workbench.polar`).
 
-The same formulas run on numpy and CasADi (:mod:`workbench.np`).
+A bird file turns both on with an ``[extra_drag]`` table (:mod:`workbench.birds`),
+``Bird.with_extra_drag()`` in code, ``workbench fly --extra-drag`` on the
+command line; without them a bird flies the paper's model. The same formulas
+run on numpy and CasADi (:mod:`workbench.np`).
 """
 
 from __future__ import annotations
@@ -100,6 +106,11 @@ class ExtraDrag:
             if not (isinstance(value, (int, float)) and math.isfinite(value) and (value > 0.0 if lo is not None else value >= 0.0)):
                 raise ParameterError(name, value, "a finite number > 0" if lo is not None else "a finite number >= 0")
 
+    @classmethod
+    def pennycuick(cls, mass: float, span: float) -> "ExtraDrag":
+        """Pennycuick 2008's defaults for a bird of ``mass`` (kg) and ``span`` (m): ``k`` 1.2, ``S_b = 0.00813 m^0.666``, ``C_Db`` 0.1."""
+        return cls(span=float(span), body_frontal_area=body_frontal_area(mass), body_drag_coefficient=BODY_DRAG_COEFFICIENT)
+
     @property
     def disc_area(self) -> float:
         """``S_d = π b² / 4``, m²."""
@@ -110,10 +121,33 @@ class ExtraDrag:
         """``S_b C_Db``, m²: the parasite drag is ``½ ρ V² S_b C_Db``."""
         return self.body_frontal_area * self.body_drag_coefficient
 
-    def force(self, wing_force, airspeed, rho=AIR_DENSITY):
-        """The force to add to the wings' ``wing_force`` (world, N, 3) at the trunk's ``airspeed`` vector (world, m/s, 3).
+    def downwash(self, airspeed, up, weight, rho=AIR_DENSITY):
+        """The air's downward velocity at the wings, world, m/s: ``-k w n``, to add to the wind the feathers meet.
 
-        Works on one vector (numpy or a CasADi column) or on rows ``(n, 3)`` (numpy).
+        ``airspeed``: the trunk's velocity through the air (world, m/s);
+        ``up``: the trunk's dorsal axis (world); ``n`` is ``up`` made
+        perpendicular to the airspeed (``up`` itself at rest); ``weight``: N.
+        One vector (numpy ``(3,)`` or a CasADi row ``(1, 3)``) or numpy rows ``(n, 3)``.
+        """
+        v2 = np.dot(airspeed, airspeed)
+        inv2 = np.where(v2 > _TINY, 1.0 / np.where(v2 > _TINY, v2, 1.0), 0.0)
+        along = np.dot(up, airspeed) * inv2
+        (ux, uy, uz), (nx, ny, nz) = np.components(airspeed), np.components(up)
+        normal, _ = np.safe_normalize(np.vector(nx - along * ux, ny - along * uy, nz - along * uz), _TINY)
+        return np.scale(-self.induced_power_factor * induced_speed(weight, np.safe_sqrt(v2, _TINY), self.disc_area, rho), normal)
+
+    def parasite(self, airspeed, rho=AIR_DENSITY):
+        """The body's drag ``-½ ρ |U| U S_b C_Db``, world, N (same shapes as :meth:`downwash`)."""
+        return np.scale(-0.5 * rho * self.parasite_area * np.safe_sqrt(np.dot(airspeed, airspeed), _TINY), airspeed)
+
+    def force(self, wing_force, airspeed, rho=AIR_DENSITY):
+        """A rigid wing's closed form: the force to add to ``wing_force`` (world, N, 3) at the trunk's ``airspeed`` (world, m/s, 3).
+
+        The lift ``L = |F⊥|`` tilted back by ``ε = atan(k w / V)``, ``w`` its
+        induced speed, plus :meth:`parasite` (module docstring). Right for a
+        glide, where the whole wing meets one stream; a flapping wing meets
+        the downwash segment by segment (:meth:`downwash`, the simulator's).
+        One vector (numpy or a CasADi row) or numpy rows ``(n, 3)``.
         """
         (ux, uy, uz), v2 = np.components(airspeed), np.dot(airspeed, airspeed)
         speed = np.safe_sqrt(v2, _TINY)

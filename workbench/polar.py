@@ -21,6 +21,13 @@ any other curves then cost one evaluation of c_l and c_d per segment
 (:meth:`AeroBasis.forces`), fast enough to redraw on every slider move.
 ``with_curves`` on a result gives the same quantities for edited curves.
 
+A bird with the induced and body drag beyond the paper (:mod:`workbench.extra_drag`,
+``Bird.with_extra_drag()``) gets them too: the tethered beat's feathers meet
+the downwash of the bird's weight at the stream's speed (as in the
+simulator), and the glide polar tilts the whole lift back by the wake's angle
+at each angle's own glide speed (:meth:`ExtraDrag.force`, the rigid wing's
+closed form, which holds for any curves); both add the body's drag.
+
 The glide's speed and sink (:attr:`GlidePolar.glide_speed`, :attr:`GlidePolar.sink_speed`)
 are the steady-glide balance of flight mechanics (the force equals the weight),
 beyond the paper, which synthesizes flapping flight only.
@@ -85,17 +92,19 @@ def _unit_feathers(model: BirdModel) -> FeatherModel:
     return build_feathers(dataclasses.replace(model.bird, lift=_UNIT, drag=_UNIT), model.skeleton)
 
 
-def aero_basis(bird, states) -> AeroBasis:
+def aero_basis(bird, states, wind=(0.0, 0.0, 0.0)) -> AeroBasis:
     """:class:`AeroBasis` of ``bird`` at ``states``, each ``(q, v, tail_spread)`` (tree configuration, velocity, rad).
 
-    The feathers are unloaded (their initial state) and the air still.
+    The feathers are unloaded (their initial state); ``wind`` (world, m/s)
+    is the air they meet, the same at every state (default still air).
     """
     model = bird_model(bird)
     feathers = _unit_feathers(model)
     x_f = feathers.initial_state()
+    wind = _numpy.asarray(wind, dtype=float).reshape(3)
     thetas, lifts, drags = [], [], []
     for q, v, tail_spread in states:
-        loads = feathers.segment_loads(q, v, tail_spread, x_f, _numpy.zeros(3)).values()
+        loads = feathers.segment_loads(q, v, tail_spread, x_f, wind).values()
         thetas.append(_numpy.concatenate([s.angle_of_attack.reshape(-1) for s in loads]))
         lifts.append(_numpy.concatenate([s.lift.reshape(-1, 3) for s in loads]))
         drags.append(_numpy.concatenate([s.drag.reshape(-1, 3) for s in loads]))
@@ -154,16 +163,20 @@ class _OnBasis:
 
     @functools.cached_property
     def force(self) -> _numpy.ndarray:
-        """Total aerodynamic force at each pose, (n, 3), world, N: the feathers' and, if the bird has it, the induced and body drag."""
-        return self.feather_force + _extra_drag(self.bird, self.feather_force, self.speed)
+        """Total aerodynamic force at each pose, (n, 3), world, N: the feathers' and, if the bird has them, the induced and body drag."""
+        return self.feather_force + self._extra_force(self.feather_force)
 
 
-def _extra_drag(bird: Bird, feather_force, speed):
-    """:mod:`workbench.extra_drag`'s force on a bird flying +x at ``speed`` through still air (zero without ``[extra_drag]``)."""
+def _airspeed(speed, shape):
+    """The trunk's airspeed, world: +x at ``speed`` (a number or one per row) through still air, rows of ``shape``."""
+    return _numpy.broadcast_to(_numpy.asarray(speed, dtype=float)[..., None] * _numpy.array([1.0, 0.0, 0.0]), shape)
+
+
+def _glide_extra(bird: Bird, feather_force, speed):
+    """:mod:`workbench.extra_drag`'s rigid-wing form on a bird gliding +x at ``speed`` (zero without ``[extra_drag]``)."""
     if bird.extra_drag is None:
         return _numpy.zeros_like(feather_force)
-    airspeed = _numpy.broadcast_to(_numpy.asarray(speed, dtype=float)[..., None] * _numpy.array([1.0, 0.0, 0.0]), feather_force.shape)
-    return bird.extra_drag.force(feather_force, airspeed)
+    return bird.extra_drag.force(feather_force, _airspeed(speed, feather_force.shape))
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -191,6 +204,10 @@ class GlidePolar(_OnBasis):
     basis: AeroBasis
     bird: Bird
 
+    def _extra_force(self, feather_force):
+        """The wake's lift tilt and the body's drag in the stream at :attr:`speed` (:meth:`ExtraDrag.force`, a rigid wing)."""
+        return _glide_extra(self.bird, feather_force, self.speed)
+
     @property
     def lift(self) -> _numpy.ndarray:
         """Lift, perpendicular to the stream (upward), N."""
@@ -213,10 +230,10 @@ class GlidePolar(_OnBasis):
         glide = self.speed * _numpy.sqrt(self.weight / _numpy.where(magnitude > 0.0, magnitude, _numpy.nan))
         for _ in range(30 if self.bird.extra_drag is not None else 0):
             feathers = self.feather_force * ((glide / self.speed) ** 2)[:, None]
-            total = _numpy.linalg.norm(feathers + _extra_drag(self.bird, feathers, glide), axis=1)
+            total = _numpy.linalg.norm(feathers + _glide_extra(self.bird, feathers, glide), axis=1)
             glide = glide * (self.weight / total) ** 0.25  # a damped step toward |F| = W
         feathers = self.feather_force * ((glide / self.speed) ** 2)[:, None]
-        return glide, feathers + _extra_drag(self.bird, feathers, glide)
+        return glide, feathers + _glide_extra(self.bird, feathers, glide)
 
     @property
     def glide_ratio(self) -> _numpy.ndarray:
@@ -306,6 +323,12 @@ class TetheredForces(_OnBasis):
     basis: AeroBasis
     bird: Bird
 
+    def _extra_force(self, feather_force):
+        """The body's drag at :attr:`speed` (the feathers met the weight's downwash already: :func:`tethered_forces`)."""
+        if self.bird.extra_drag is None:
+            return _numpy.zeros_like(feather_force)
+        return self.bird.extra_drag.parasite(_airspeed(self.speed, feather_force.shape))
+
     @property
     def lift(self) -> _numpy.ndarray:
         """Upward force at each sample, N."""
@@ -362,5 +385,8 @@ def tethered_forces(bird="eagle", beat: WingbeatParams | None = None, speed=None
         v[0:3] = speed * forward
         v[6:] = qd[joints]
         states.append((q, v, float(qa[_TAIL_SPREAD])))
-    basis = aero_basis(model, states)
+    wind = _numpy.zeros(3)
+    if model.bird.extra_drag is not None:  # the downwash of the weight at this speed (held level: straight down)
+        wind = model.bird.extra_drag.downwash(_numpy.array([speed, 0.0, 0.0]), _numpy.array([0.0, 0.0, 1.0]), _weight(model))
+    basis = aero_basis(model, states, wind)
     return TetheredForces(times, beat, speed, float(pitch), _weight(model), model.bird.lift, model.bird.drag, basis, model.bird)

@@ -571,24 +571,30 @@ class Simulator:
         return _cat([q1, v1, s1, f1]), _cat([force, tau, back])
 
     def _aero_numpy(self, q, v, s, feat, wind):
-        fext, frate, fstiff = self.feathers.evaluate(q, v, s, feat, wind)
-        b = _numpy.asarray(self.feathers.backward_speeds(q, v, s, feat, wind), dtype=float)
+        air, trunk, body = self._extra_drag(q, v, wind) if self.bird.extra_drag is not None else (wind, None, None)
+        air = _numpy.asarray(air, dtype=float).reshape(3)
+        fext, frate, fstiff = self.feathers.evaluate(q, v, s, feat, air)
+        b = _numpy.asarray(self.feathers.backward_speeds(q, v, s, feat, air), dtype=float)
         back = float(_numpy.max(b**2)) if b.size else 0.0
         fext = _numpy.array(fext, dtype=float)
         force = _numpy.asarray(self._world_force(q, fext), dtype=float).reshape(3)
-        if self.bird.extra_drag is not None:
-            trunk, world = self._extra_drag(q, v, wind, force)
+        if trunk is not None:
             fext[0, 0:3] += _numpy.asarray(trunk, dtype=float).reshape(3)
-            force = force + _numpy.asarray(world, dtype=float).reshape(3)
+            force = force + _numpy.asarray(body, dtype=float).reshape(3)
         return fext, _numpy.asarray(frate, dtype=float).reshape(-1), _numpy.asarray(fstiff, dtype=float).reshape(-1), force, _numpy.array([back])
 
-    def _extra_drag(self, q, v, wind, wing_force):
-        """The induced and body drag (:mod:`workbench.extra_drag`): ``(on the trunk, trunk frame (3,), world (3,))``."""
+    def _extra_drag(self, q, v, wind):
+        """The air the feathers meet and the body's drag (:mod:`workbench.extra_drag`).
+
+        ``(wind + downwash (world, 3), body drag on the trunk (trunk frame, 3), the same in the world (3))``.
+        """
         R = quat_to_rotation(q[3:7])
-        airspeed = mm(R, v[0:3]) - wind  # the trunk origin's velocity through the air, world
-        world = self.bird.extra_drag.force(_flat3(wing_force), _flat3(airspeed))
-        world = world.T if np.is_casadi(world) else world
-        return mm(R.T, world), world
+        airspeed = _flat3(mm(R, v[0:3]) - wind)  # the trunk origin's velocity through the air, world
+        up = _flat3(R[:, 2])
+        extra = self.bird.extra_drag
+        weight = float(self.skeleton.total_mass) * float(_numpy.linalg.norm(self.gravity))
+        downwash, body = (_column(a) for a in (extra.downwash(airspeed, up, weight), extra.parasite(airspeed)))
+        return wind + downwash, mm(R.T, body), body
 
     def _world_force(self, q, fext):
         """Sum of the links' aerodynamic forces rotated to the world (3,)."""
@@ -651,14 +657,16 @@ class Simulator:
         MX = _ca.MX
         qm, vm, sm, fm, wm = MX.sym("q", nq), MX.sym("v", nv), MX.sym("s"), MX.sym("f", nf), MX.sym("wind", 3)
         feathers_function = self.feathers.casadi_function() if feathers_function is None else feathers_function
-        fext, frate, fstiff, back = feathers_function(qm, vm, sm, fm, wm)
-        force = world_fn(qm, fext)
-        if self.bird.extra_drag is not None:  # on the trunk (body 0): one more SX function
-            ws, fs = SX.sym("wind", 3), SX.sym("force", 3)
-            extra_fn = _ca.Function("extra_drag", [q, v, ws, fs], list(self._extra_drag(q, v, ws, fs)))
-            trunk, world = extra_fn(qm, vm, wm, force)
+        if self.bird.extra_drag is None:
+            fext, frate, fstiff, back = feathers_function(qm, vm, sm, fm, wm)
+            force = world_fn(qm, fext)
+        else:  # the downwash joins the wind; the body's drag acts on the trunk (body 0): one more SX function
+            ws = SX.sym("wind", 3)
+            extra_fn = _ca.Function("extra_drag", [q, v, ws], list(self._extra_drag(q, v, ws)))
+            air, trunk, body = extra_fn(qm, vm, wm)
+            fext, frate, fstiff, back = feathers_function(qm, vm, sm, fm, air)
             fext = fext + _ca.vertcat(_ca.horzcat(trunk.T, _ca.MX.zeros(1, 3)), _ca.MX.zeros(nb - 1, 6))
-            force = force + world
+            force = world_fn(qm, fext)
         aero_fn = _ca.Function("aero", [qm, vm, sm, fm, wm], [fext, frate, fstiff, force, back])
 
         tau = SX.sym("tau", nv)
@@ -716,7 +724,11 @@ class Simulator:
         drag = _numpy.zeros_like(lift)
         for i, k in enumerate(steps):
             q, v, s, f = self.layout.split(trajectory.states[k])
-            loads = self.feathers.segment_loads(q, v, s, f, winds[k])
+            air, body = winds[k], 0.0
+            if self.bird.extra_drag is not None:  # the feathers meet the downwash too; the body's drag is the trunk's
+                air, _, body = self._extra_drag(q, v, _numpy.asarray(winds[k], dtype=float))
+            loads = self.feathers.segment_loads(q, v, s, f, air)
+            link_force[i, 0] += body
             start = 0
             for g in groups:
                 load = loads[g.name]
@@ -763,7 +775,11 @@ class Simulator:
             v = _numpy.zeros(self.tree.nv)
             v[0:3] = _numpy.asarray(R[0]).T @ _numpy.array([speed, 0.0, 0.0])
             v[6:] = qd[joints]
-            fext = self.feathers.evaluate(q, v, qa[_TAIL_SPREAD], x_f, _numpy.zeros(3))[0]
+            air, trunk = _numpy.zeros(3), _numpy.zeros(3)
+            if self.bird.extra_drag is not None:  # the downwash of the weight at this speed, the body's drag
+                air, trunk, _ = self._extra_drag(q, v, air)
+            fext = _numpy.array(self.feathers.evaluate(q, v, qa[_TAIL_SPREAD], x_f, air)[0], dtype=float)
+            fext[0, :3] += trunk
             com = _numpy.asarray(sk.center_of_mass(q), dtype=float).reshape(3)
             for b, (Rb, pb) in enumerate(zip(R, p)):
                 Rb, pb = _numpy.asarray(Rb), _numpy.asarray(pb).reshape(3)
@@ -930,6 +946,11 @@ class Simulator:
 
 
 _BUILT: "weakref.WeakKeyDictionary[BirdModel, dict]" = weakref.WeakKeyDictionary()
+
+
+def _column(x):
+    """A :mod:`workbench.np` 3-vector (numpy ``(3,)``, CasADi row) as the step's vectors are: numpy ``(3,)``, CasADi column."""
+    return x.T if np.is_casadi(x) else x
 
 
 def _flat3(x):

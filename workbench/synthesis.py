@@ -509,6 +509,8 @@ def synthesize(
         "paper_optimization_time_min": None if bird.reference.optimization_time_min is None else float(bird.reference.optimization_time_min),
         "paper_flight_time_s": None if bird.reference.flight_time is None else float(bird.reference.flight_time),
         "time_step_s": float(sim.dt),
+        # The induced and body drag beyond the paper (workbench.extra_drag), None for the paper's model.
+        "extra_drag": None if sim.bird.extra_drag is None else dataclasses.asdict(sim.bird.extra_drag),
     }
     fingerprint = json.dumps(
         {
