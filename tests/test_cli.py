@@ -394,6 +394,15 @@ def test_fly_takes_a_weight(tmp_path, capsys, monkeypatch):
     assert "stopped at the build" in capsys.readouterr().err  # the weights passed every check
 
 
+def test_fly_takes_a_power_weight(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr("workbench.simulate.build", _stop_at_build)
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--power-weight", "10", "--out", str(tmp_path / "a")]) == 2
+    assert "stopped at the build" in capsys.readouterr().err
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--power-weight", "-1", "--out", str(tmp_path / "b")]) == 2
+    err = capsys.readouterr().err
+    assert "--power-weight" in err and "stopped at the build" not in err
+
+
 def test_fly_extra_drag_builds_the_bird_with_it(tmp_path, capsys, monkeypatch):
     """--extra-drag hands the simulator the bird with Pennycuick's induced and body drag; without it, the paper's bird."""
     built = []

@@ -247,6 +247,32 @@ def test_annealing_finds_a_cruise_beat_that_flies(eagle_sim):
     assert 0.8 < lift < 1.3, lift
 
 
+def test_the_power_term_joins_e_and_is_fingerprinted(eagle_sim):
+    """SynthesisSettings.power_weight: a candidate's value is E + w_P P̄ / (m g U_max), P̄ its rollout's mean positive joint power."""
+    settings = synthesis.SynthesisSettings(power_weight=10.0)
+    problem = synthesis.first_beat_problem(eagle_sim, "eagle-cruise", settings)
+    plain = synthesis.first_beat_problem(eagle_sim, "eagle-cruise")
+    x = problem.x_start
+    traj = problem.simulate(x)
+    dt = np.diff(traj.times)
+    rates = traj.states[1:, eagle_sim.layout.JOINT_RATES]
+    power = float((np.maximum(traj.joint_torques * rates, 0.0).sum(axis=1) * dt).sum() / dt.sum())
+    weight = float(eagle_sim.skeleton.total_mass) * 9.81
+    expected = power / (weight * float(np.max(problem.scenario.path.speeds)))
+    assert problem.power_term(traj) == pytest.approx(expected, rel=1e-3)  # g = 9.81 against the simulator's 9.80665
+    assert 0.005 < expected < 1.0  # a flapping eagle: some watts per (36 N x 12 m/s)
+    value, terms = problem.objective(x)
+    value0, terms0 = plain.objective(x)
+    np.testing.assert_array_equal(terms, terms0)
+    assert value == pytest.approx(value0 + 10.0 * problem.power_term(traj), rel=1e-12)
+    assert settings.fingerprint()["power_weight"] == 10.0 and "power_weight" not in synthesis.SynthesisSettings().fingerprint()
+    for bad in (-1.0, float("nan"), "10", True):
+        with pytest.raises(synthesis.ParameterError, match="power_weight"):
+            synthesis.SynthesisSettings(power_weight=bad)
+    with pytest.raises(synthesis.ParameterError, match="annealing"):
+        synthesis.SynthesisSettings(power_weight=1.0, optimizer="ipopt")
+
+
 def test_weights_replace_the_bird_files_and_judge_every_beat(tmp_path, eagle_sim):
     """SynthesisSettings.weights: each beat's E is the weighted sum of its own terms with the replaced weights; fingerprinted."""
     run = synthesis.synthesize("eagle", "eagle-cruise", iterations=4, seed=2, max_beats=2, weights={"w_v": 100}, out=tmp_path, simulator=eagle_sim)

@@ -491,6 +491,7 @@ def fly_path(
     optimizer_options: dict | None = None,
     weights: dict | None = None,
     extra_drag: bool = False,
+    power_weight: float = 0.0,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
 
@@ -516,7 +517,7 @@ def fly_path(
             raise ParameterError(option, value, f"a whole number of {what} >= 1")
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise ParameterError("--slowdown", slowdown, "a positive factor")
-    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights)
+    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight)
     scenario = load_scenario(path_name)
     bird = load_bird(bird_name if bird_name is not None else scenario.bird)
     if extra_drag and bird.extra_drag is None:
@@ -532,14 +533,15 @@ def fly_path(
     return _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown)
 
 
-def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None):
+def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0):
     """The synthesis settings of the command line, checked (an unknown optimizer or option is exit 2)."""
     from workbench.errors import ParameterError
     from workbench.synthesis import SynthesisSettings
 
     try:
         return SynthesisSettings(
-            iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {}, weights=weights or None
+            iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {}, weights=weights or None,
+            power_weight=power_weight,
         )
     except ParameterError as e:
         name = "weight" if e.parameter.startswith("weights") else e.parameter.replace("_", "-")
@@ -786,6 +788,10 @@ def _parser() -> argparse.ArgumentParser:
         "--weight", action="append", metavar="NAME=VALUE", help="an objective weight replacing the bird file's (section 5.1; repeatable), e.g. w_v=100"
     )
     fly_cmd.add_argument(
+        "--power-weight", type=float, default=0.0, metavar="W_P",
+        help="add W_P times the mean joint power per weight and top speed to E (beyond the paper; annealing only; default 0: the paper's E)",
+    )
+    fly_cmd.add_argument(
         "--extra-drag", action="store_true", help="add the induced and body drag the paper's feather model lacks (Pennycuick 2008; workbench.extra_drag)"
     )
 
@@ -869,7 +875,7 @@ def main(argv: list[str] | None = None) -> int:
             written = fly_path(
                 bird, args.path, args.out, seed=args.seed, iterations=args.iterations, resume=args.resume, force=args.force, workers=args.workers,
                 animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
-                weights=_weights(args.weight), extra_drag=args.extra_drag,
+                weights=_weights(args.weight), extra_drag=args.extra_drag, power_weight=args.power_weight,
             )
             complete = True
         elif args.command == "compare":

@@ -50,6 +50,7 @@ __all__ = [
     "flight_trajectory",
     "flight_segment",
     "cruise_frequency",
+    "positive_joint_work",
     "Goal",
     "fidelity_goals",
 ]
@@ -460,24 +461,32 @@ def strouhal_number(result, samples_per_beat: int = 24) -> float:
     return float(_numpy.median(values)) if values else float("nan")
 
 
+def positive_joint_work(trajectory) -> _numpy.ndarray:
+    """The joints' positive work in each step of ``trajectory`` (J, ``(n_steps,)``): ``Σ_j max(τ_j q̇_j(k+1), 0) dt``.
+
+    The torque is held over the step and semi-implicit Euler moves ``q``
+    with the new rate; only the positive part counts, as a muscle does not
+    take work back (no elastic storage).
+    """
+    rates = _numpy.asarray(trajectory.states, dtype=float)[1:, StateLayout.JOINT_RATES]
+    power = _numpy.maximum(_numpy.asarray(trajectory.joint_torques, dtype=float) * rates, 0.0).sum(axis=1)
+    return power * _numpy.diff(_numpy.asarray(trajectory.times, dtype=float))
+
+
 def beat_mechanical_power(result) -> tuple[_numpy.ndarray, _numpy.ndarray]:
     """Each beat's mean positive joint power (W) and mean speed (m/s), from its committed steps.
 
-    The work of step ``k`` at joint ``j`` is ``τ_j Δq_j = τ_j q̇_j(k+1) dt``
-    (the torque is held over the step, and semi-implicit Euler moves ``q``
-    with the new rate); only its positive part counts, as a muscle does not
-    take work back (no elastic storage). Summed over the joints and the
-    beat's steps ``[start, start + duration)``, divided by the duration. The
-    counterpart of :func:`workbench.feasibility.power_required`, which has no
-    inertial power: a flight at a few times Pennycuick's power flaps harder
-    than a bird would.
+    The positive joint work of the beat's steps ``[start, start + duration)``
+    (:func:`positive_joint_work`), divided by the duration. The counterpart
+    of :func:`workbench.feasibility.power_required`, which has no inertial
+    power: a flight at a few times Pennycuick's power flaps harder than a
+    bird would.
     """
     traj, beats = result.trajectory, result.beats
     times = _numpy.asarray(traj.times, dtype=float)
     if not beats or times.size < 2 or traj.joint_torques is None:
         return _numpy.zeros(0), _numpy.zeros(0)
-    rates = _numpy.asarray(traj.states, dtype=float)[1:, StateLayout.JOINT_RATES]
-    work = _numpy.maximum(_numpy.asarray(traj.joint_torques, dtype=float) * rates, 0.0).sum(axis=1) * _numpy.diff(times)
+    work = positive_joint_work(traj)
     speed = _numpy.linalg.norm(_numpy.asarray(traj.velocity, dtype=float), axis=1)
     power, speeds = [], []
     for b in beats:

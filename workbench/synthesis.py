@@ -123,6 +123,7 @@ class SynthesisSettings:
     optimizer: str = "anneal"  #: which optimizer chooses each beat (workbench.optimize.OPTIMIZERS)
     optimizer_options: tuple = ()  #: its options as (name, value) pairs (annealing's are the fields above)
     weights: tuple | None = None  #: objective weights replacing the bird file's (§5.1), as (name, value) pairs or a mapping, e.g. ``{"w_v": 100}``; None: the file's (Table 2)
+    power_weight: float = 0.0  #: w_P of the mechanical power term added to E (beyond the paper; :meth:`BeatProblem.power_term`); 0: the paper's E
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
@@ -142,6 +143,11 @@ class SynthesisSettings:
             raise ParameterError("duration_range", self.duration_range, "(lo, hi) with 0 < lo < hi, times the reference period")
         if self.max_beats is not None and self.max_beats < 1:
             raise ParameterError("max_beats", self.max_beats, "a positive number of beats")
+        if isinstance(self.power_weight, bool) or not isinstance(self.power_weight, (int, float)) or not (math.isfinite(self.power_weight) and self.power_weight >= 0):
+            raise ParameterError("power_weight", self.power_weight, "a finite number >= 0 (0: the paper's E)")
+        if self.power_weight and self.optimizer != "anneal":
+            raise ParameterError("power_weight", self.power_weight, f"0 with optimizer {self.optimizer!r} (the power term is annealing's; the gradient optimizers judge §5.1's E)")
+        object.__setattr__(self, "power_weight", float(self.power_weight))
 
     def fingerprint(self) -> dict:
         """The settings that change the result (``workers`` does not; the optimizer only when it is not annealing)."""
@@ -157,6 +163,8 @@ class SynthesisSettings:
             d.pop("weights")
         else:
             d["weights"] = dict(self.weights)
+        if not self.power_weight:  # the paper's E: as runs before this field
+            d.pop("power_weight")
         return d
 
     def objective_weights(self, bird: Bird) -> ObjectiveWeights:
@@ -634,6 +642,7 @@ class BeatProblem:
     s_start: float  #: arc length on ``route`` closest to the bird at the restart
     forward: _numpy.ndarray | None = None  #: facing to keep on vertical path stretches (Appendix B)
     weights: ObjectiveWeights | None = None  #: the objective's weights (``SynthesisSettings.objective_weights``); None: the bird file's
+    power_weight: float = 0.0  #: w_P of :meth:`power_term` in :meth:`objective` (``SynthesisSettings.power_weight``)
 
     @property
     def objective_weights(self) -> ObjectiveWeights:
@@ -695,13 +704,35 @@ class BeatProblem:
         w = self.objective_weights if weights is None else weights
         return evaluate(traj, self.path, w, float(self.bird.mass), beats, starts, s_hint=0.0, window=self.window, previous_forward=self.forward)
 
+    def power_term(self, trajectory: Trajectory) -> float:
+        """The candidate's mean positive joint power over its rollout, per weight and the path's top speed (beyond the paper).
+
+        ``P̄ / (m g U_max)``: a cost of transport at a fixed speed, so a slow
+        takeoff is not charged more per watt than cruise. ``P̄`` is the
+        joints' positive work (:func:`workbench.results.positive_joint_work`)
+        over the rollout's time. The paper found an actuation cost "fights
+        with E_p and E_v" in takeoffs (§5.1) and leaves the bird's energy
+        consumption to future work (§8); Pennycuick's power curve is the
+        yardstick (``summary.json``'s ``cruise_power_over_pennycuick``).
+        """
+        times = _numpy.asarray(trajectory.times, dtype=float)
+        weight = float(self.simulator.skeleton.total_mass) * float(_numpy.linalg.norm(self.simulator.gravity))
+        top_speed = float(_numpy.max(self.scenario.path.speeds))
+        return float(results.positive_joint_work(trajectory).sum()) / (float(times[-1] - times[0]) * weight * top_speed)
+
     def objective(self, vector):
-        """``(E, terms)`` of a candidate, for :func:`workbench.anneal.anneal`; a diverged one is ``(inf, inf, ...)``."""
+        """``(E + w_P power, terms)`` of a candidate, for :func:`workbench.anneal.anneal`; a diverged one is ``(inf, inf, ...)``.
+
+        ``terms`` are §5.1's six; the power term (:meth:`power_term`) joins
+        only the total, and only with a :attr:`power_weight`.
+        """
         try:
-            ev = self.evaluate(vector)
+            traj = self.simulate(vector) if self.power_weight else None
+            ev = self.evaluate(vector, trajectory=traj)
         except SimulationDiverged:
             return math.inf, _numpy.full(len(TERMS), math.inf)
-        return ev.total, ev.terms.as_array()
+        power = self.power_weight * self.power_term(traj) if self.power_weight else 0.0
+        return ev.total + power, ev.terms.as_array()
 
     def commit(self, beat: WingbeatParams) -> Trajectory:
         """The chosen beat simulated up to the next beat's restart, ``T + u_T - u_T / 4`` (§6)."""
@@ -732,6 +763,7 @@ def _problem(sim, bird, scenario, path, wind, loop: _Loop, s_c, settings, symmet
         s_c,
         loop.forward,
         settings.objective_weights(bird),
+        settings.power_weight,
     )
 
 
