@@ -121,6 +121,12 @@ def lesson_04():
         angle, ratio = polar.with_curves(drag=drag).best_glide()
         edited = beat.with_curves(drag=drag)
         print(f"Q2: y1 = {y1}: best glide {ratio:.1f} at {angle:.0f}°, tethered thrust {edited.mean_thrust:.2f} N, lift/weight {edited.lift_to_weight:.3f}")
+    real = load_bird("eagle").with_extra_drag()  # section 7: the wake's and the body's drag
+    print(f"Q2: with the extra drag: best glide {glide_polar(real).best_glide()[1]:.1f} at {glide_polar(real).best_glide()[0]:.0f}°, "
+          f"tethered thrust {tethered_forces(real).mean_thrust:.2f} N")
+    for name, p in (("y1 = 0.08", polar.with_curves(drag=load_bird("eagle").drag.with_point(1, value=0.08))), ("extra drag", glide_polar(real))):
+        rows = [(a, p.glide_speed[list(p.angles_deg).index(a)], p.glide_ratio[list(p.angles_deg).index(a)]) for a in (0.0, 10.0, 20.0)]
+        print(f"Q2: {name}: " + ", ".join(f"{a:.0f}° {u:.1f} m/s L/D {r:.1f}" for a, u, r in rows))
 
 
 def lesson_05():

@@ -110,6 +110,20 @@ def test_given_sources_are_stored(tmp_path):
         birdgen.write_bird(path, "jackdaw", 0.215, 0.67, 0.0652)
 
 
+def test_extra_drag_writes_pennycuicks_table(tmp_path):
+    """new-bird --extra-drag: an [extra_drag] table that loads as ExtraDrag.pennycuick of the bird, each value sourced; without it, none."""
+    from workbench.extra_drag import ExtraDrag
+
+    path = birdgen.write_bird(tmp_path / "jackdaw.toml", "jackdaw", 0.215, 0.67, 0.0652, 12.0, extra_drag=True)
+    bird = load_bird(path)
+    expected = ExtraDrag.pennycuick(bird.mass, bird.reference.span)
+    assert bird.extra_drag.induced_power_factor == expected.induced_power_factor
+    assert bird.extra_drag.body_frontal_area == pytest.approx(expected.body_frontal_area, rel=1e-3)
+    assert bird.extra_drag.body_drag_coefficient == expected.body_drag_coefficient
+    assert all("Pennycuick 2008" in bird.sources[f"extra_drag.{k}"] for k in ("induced_power_factor", "body_frontal_area_m2", "body_drag_coefficient"))
+    assert load_bird(birdgen.write_bird(tmp_path / "plain.toml", "plain", 0.215, 0.67, 0.0652, 12.0)).extra_drag is None
+
+
 @pytest.mark.parametrize("mass, span, area", [(0.012, 0.2, 0.0085), (0.3, 0.9, 0.1), (2.5, 1.7, 0.4)])
 def test_generated_birds_are_consistent_and_scale_sensibly(tmp_path, mass, span, area):
     path = birdgen.write_bird(tmp_path / "b.toml", "b", mass, span, area)

@@ -419,3 +419,13 @@ def test_fly_extra_drag_builds_the_bird_with_it(tmp_path, capsys, monkeypatch):
     assert built[0].extra_drag is None
     assert built[1].extra_drag == ExtraDrag.pennycuick(built[1].mass, built[1].reference.span)
     capsys.readouterr()
+
+
+def test_new_bird_extra_drag_writes_the_table(tmp_path, capsys):
+    out = tmp_path / "jackdaw.toml"
+    assert cli.main(["new-bird", "jackdaw", "--mass", "0.215", "--span", "0.67", "--wing-area", "0.0652", "--extra-drag", "--out", str(out)]) == 0
+    from workbench.birds import load_bird
+
+    assert load_bird(out).extra_drag is not None
+    assert "--extra-drag" in out.read_text().splitlines()[2]  # the header's "Made with:" line
+    capsys.readouterr()

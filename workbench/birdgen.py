@@ -51,6 +51,7 @@ from pathlib import Path
 
 from workbench.birds import Bird, load_bird, parse_bird, wing_mass_regression
 from workbench.errors import ParameterError
+from workbench.extra_drag import BODY_DRAG_COEFFICIENT, INDUCED_POWER_FACTOR, body_frontal_area
 from workbench.skeleton import box_inertia
 
 __all__ = [
@@ -171,8 +172,9 @@ def _nearest_paper_bird(mass: float) -> str:
 class _Generator:
     """The numbers of one generated bird; :meth:`tables` gives them with their sources."""
 
-    def __init__(self, name, mass, span, wing_area, cruise_speed, species, description, sources):
+    def __init__(self, name, mass, span, wing_area, cruise_speed, species, description, sources, extra_drag=False):
         self.name, self.M, self.b, self.S = name, float(mass), float(span), float(wing_area)
+        self.with_extra_drag = bool(extra_drag)
         self.given = sources
         self.species = species or name
         self.description = description
@@ -229,6 +231,16 @@ class _Generator:
             "reference": self.reference(),
             **self.skeleton(),
             **self.feathers(),
+            **({"extra_drag": self.extra_drag()} if self.with_extra_drag else {}),
+        }
+
+    def extra_drag(self):
+        """The optional ``[extra_drag]`` table with Pennycuick 2008's values (:mod:`workbench.extra_drag`)."""
+        area = body_frontal_area(self.M)
+        return {
+            "induced_power_factor": _Q(INDUCED_POWER_FACTOR, "Pennycuick 2008, Modelling the Flying Bird, ch. 3 (his program Flight's default)"),
+            "body_frontal_area_m2": _Q(_sig(area), f"Pennycuick 2008, ch. 3: S_b = 0.00813 m^0.666 with m = {_sig(self.M)} kg"),
+            "body_drag_coefficient": _Q(BODY_DRAG_COEFFICIENT, "Pennycuick 2008, ch. 3 (Flight's default since 2008)"),
         }
 
     def input(self, key, value, option):
@@ -634,6 +646,7 @@ def make_bird(
     description: str | None = None,
     sources: dict | None = None,
     command: str | None = None,
+    extra_drag: bool = False,
 ) -> str:
     """The text of a complete bird file for a bird of ``mass`` kg, ``span`` m and ``wing_area`` m² (module docstring).
 
@@ -652,6 +665,10 @@ def make_bird(
         (default: "Given to workbench new-bird ...").
     command : str, optional
         How the file was made, for its header (the command line).
+    extra_drag : bool
+        Write an ``[extra_drag]`` table (Pennycuick 2008's induced and body
+        drag, beyond the paper; :mod:`workbench.extra_drag`). Default: the
+        paper's feather-only model, as the shipped birds.
 
     Raises
     ------
@@ -663,7 +680,7 @@ def make_bird(
     if unknown:
         raise ParameterError("sources", sorted(unknown), "keys among mass, span, wing_area, cruise_speed")
     _check_inputs(name, mass, span, wing_area, cruise_speed)
-    gen = _Generator(name, mass, span, wing_area, cruise_speed, species, description, sources)
+    gen = _Generator(name, mass, span, wing_area, cruise_speed, species, description, sources, extra_drag)
     _solve_wing(gen)
     _measure(gen)
     text = _render(gen, gen.tables(), command)

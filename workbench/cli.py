@@ -702,7 +702,7 @@ def compare_optimizers(bird_name, path_name, out_dir=None, *, beats=5, iteration
     return written
 
 
-def new_bird(name, out, *, mass, span, wing_area, cruise_speed=None, species=None, source=None, force=False) -> list[Path]:
+def new_bird(name, out, *, mass, span, wing_area, cruise_speed=None, species=None, source=None, force=False, extra_drag=False) -> list[Path]:
     """``workbench new-bird``: write a bird file from mass, span, wing area (:func:`workbench.birdgen.write_bird`)."""
     from workbench.birdgen import write_bird
     from workbench.errors import ParameterError
@@ -711,8 +711,10 @@ def new_bird(name, out, *, mass, span, wing_area, cruise_speed=None, species=Non
     words = [f"workbench new-bird {name} --mass {mass:g} --span {span:g} --wing-area {wing_area:g}"]
     if cruise_speed is not None:
         words.append(f"--cruise-speed {cruise_speed:g}")
+    if extra_drag:
+        words.append("--extra-drag")
     try:
-        path = write_bird(out, name, mass, span, wing_area, cruise_speed, force=force, species=species, sources=sources, command=" ".join(words))
+        path = write_bird(out, name, mass, span, wing_area, cruise_speed, force=force, species=species, sources=sources, command=" ".join(words), extra_drag=extra_drag)
     except ParameterError as e:  # the library's names -> the command line's options
         option = {"mass": "--mass", "span": "--span", "wing_area": "--wing-area", "cruise_speed": "--cruise-speed", "name": "NAME"}.get(e.parameter, e.parameter)
         raise ParameterError(option, e.value, e.expected) from None
@@ -829,6 +831,7 @@ def _parser() -> argparse.ArgumentParser:
     nb.add_argument("--cruise-speed", type=float, default=None, metavar="M/S", help="cruising airspeed, m/s (default: Alerstam et al. 2007's regression on the wing loading)")
     nb.add_argument("--species", default=None, help="the file's species string (default: NAME)")
     nb.add_argument("--source", default=None, help="where the numbers given come from (a reference); stored as their source")
+    nb.add_argument("--extra-drag", action="store_true", help="write an [extra_drag] table: Pennycuick 2008's induced and body drag, beyond the paper (default: the paper's model)")
     nb.add_argument("--out", type=Path, required=True, metavar="FILE", help="the bird file to write (.toml)")
     nb.add_argument("--force", action="store_true", help="overwrite FILE if it exists")
 
@@ -863,7 +866,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == "new-bird":
             written, complete = new_bird(
                 args.name, args.out, mass=args.mass, span=args.span, wing_area=args.wing_area, cruise_speed=args.cruise_speed,
-                species=args.species, source=args.source, force=args.force,
+                species=args.species, source=args.source, force=args.force, extra_drag=args.extra_drag,
             ), True
         elif args.command == "new-path":
             if bird is None:
