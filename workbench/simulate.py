@@ -3,9 +3,9 @@
 One step (§3): PD targets ``q*``, ``q̇*`` from the beat (or a blended pair of
 beats, §4.3) at time ``t``; PD torques ``τ = k1 (q* - q) + k2 (q̇* - q̇)`` on
 the 14 tree joints; the tail spread's first-order law; the feathers'
-aerodynamic wrenches on every link (§4.4, with the wind), plus on the trunk
-the induced and body drag of a bird whose file asks for it
-(:mod:`workbench.extra_drag`, beyond the paper); articulated-body
+aerodynamic wrenches on every link (§4.4, with the wind; for a bird whose
+file asks for it, the wind plus the downwash of its weight, and the body's
+drag on the trunk: :mod:`workbench.extra_drag`, beyond the paper); articulated-body
 forward dynamics with gravity; then the integrator. The same equations run
 on numpy (:meth:`Simulator.step`, the readable reference) and, traced with
 CasADi, as a compiled ``mapaccum`` chunk (:mod:`workbench.compiled`). In the

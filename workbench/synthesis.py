@@ -123,7 +123,7 @@ class SynthesisSettings:
     optimizer: str = "anneal"  #: which optimizer chooses each beat (workbench.optimize.OPTIMIZERS)
     optimizer_options: tuple = ()  #: its options as (name, value) pairs (annealing's are the fields above)
     weights: tuple | None = None  #: objective weights replacing the bird file's (§5.1), as (name, value) pairs or a mapping, e.g. ``{"w_v": 100}``; None: the file's (Table 2)
-    power_weight: float = 0.0  #: w_P of the mechanical power term added to E (beyond the paper; :meth:`BeatProblem.power_term`); 0: the paper's E
+    power_weight: float = 0.0  #: w_P of the mechanical power term added to E (beyond the paper; :meth:`BeatProblem.power_term`; a beat's recorded value includes it, its terms do not); 0: the paper's E
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
