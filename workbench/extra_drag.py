@@ -65,6 +65,7 @@ def body_frontal_area(mass: float) -> float:
         raise ParameterError("mass", mass, "a body mass > 0 (kg)")
     return 0.00813 * float(mass) ** 0.666
 
+
 _TINY = 1e-12  # m²/s², N²: below this a speed or a force counts as zero (keeps CasADi's derivatives finite)
 
 
@@ -101,10 +102,10 @@ class ExtraDrag:
     body_drag_coefficient: float = 0.0
 
     def __post_init__(self):
-        for name, lo in (("span", 0.0), ("induced_power_factor", None), ("body_frontal_area", None), ("body_drag_coefficient", None)):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and (value > 0.0 if lo is not None else value >= 0.0)):
-                raise ParameterError(name, value, "a finite number > 0" if lo is not None else "a finite number >= 0")
+        for name in ("span", "induced_power_factor", "body_frontal_area", "body_drag_coefficient"):
+            value, positive = getattr(self, name), name == "span"  # the others may be 0: that part off
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and (value > 0.0 if positive else value >= 0.0)):
+                raise ParameterError(name, value, "a finite number > 0" if positive else "a finite number >= 0")
 
     @classmethod
     def pennycuick(cls, mass: float, span: float) -> "ExtraDrag":
