@@ -128,6 +128,9 @@ class ExtraDrag:
         ``airspeed``: the trunk's velocity through the air (world, m/s);
         ``up``: the trunk's dorsal axis (world); ``n`` is ``up`` made
         perpendicular to the airspeed (``up`` itself at rest); ``weight``: N.
+        The direction follows the trunk, not the lift of the moment: a bird
+        pitched past the vertical or upside down gets the downwash from the
+        wrong side (a suspect in eagle-full's roll-over, README; not checked).
         One vector (numpy ``(3,)`` or a CasADi row ``(1, 3)``) or numpy rows ``(n, 3)``.
         """
         v2 = np.dot(airspeed, airspeed)
