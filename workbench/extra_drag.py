@@ -130,7 +130,8 @@ class ExtraDrag:
         perpendicular to the airspeed (``up`` itself at rest); ``weight``: N.
         The direction follows the trunk, not the lift of the moment: a bird
         pitched past the vertical or upside down gets the downwash from the
-        wrong side (a suspect in eagle-full's roll-over, README; not checked).
+        wrong side: the likely cause of eagle-full's roll-over (README: one
+        experiment that turns it off upside down stops the roll).
         One vector (numpy ``(3,)`` or a CasADi row ``(1, 3)``) or numpy rows ``(n, 3)``.
         """
         v2 = np.dot(airspeed, airspeed)
