@@ -154,7 +154,7 @@ def flight_summary(sim, trajectory, beat, beats, timings, diverged=None) -> dict
     import numpy
 
     p = trajectory.position
-    weight = float(sim.skeleton.total_mass * numpy.linalg.norm(sim.gravity))
+    weight = sim.weight
     force = trajectory.aero_force
     mean_force = force.mean(axis=0) if len(force) and numpy.all(numpy.isfinite(force)) else None
     speed = numpy.linalg.norm(trajectory.velocity, axis=1)
@@ -328,7 +328,7 @@ def _write_plots(out_dir: Path, sim, trajectory, beat, tips) -> list[Path]:
     if len(trajectory.times) < 2:
         return []
     name = sim.bird.name
-    weight = float(sim.skeleton.total_mass * numpy.linalg.norm(sim.gravity))
+    weight = sim.weight
     figures = {
         "trunk-path.png": flight_viz.plot_trunk_path(trajectory, beat),
         "wingtip-paths.png": rollout_viz.plot_wingtip_paths(trajectory, tips, title=f"{name}: trunk and wing-tip paths (Figure 9)"),

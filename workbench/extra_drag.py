@@ -154,16 +154,14 @@ class ExtraDrag:
         the downwash segment by segment (:meth:`downwash`, the simulator's).
         One vector (numpy or a CasADi row) or numpy rows ``(n, 3)``.
         """
-        (ux, uy, uz), v2 = np.components(airspeed), np.dot(airspeed, airspeed)
-        speed = np.safe_sqrt(v2, _TINY)
-        inv = np.where(v2 > _TINY, 1.0 / np.where(v2 > _TINY, speed, 1.0), 0.0)
-        along = np.dot(wing_force, airspeed) * inv  # F · Û
-        fx, fy, fz = np.components(wing_force)
-        px, py, pz = fx - along * ux * inv, fy - along * uy * inv, fz - along * uz * inv  # F⊥
-        lift = np.safe_sqrt(px * px + py * py + pz * pz, _TINY)
+        unit, speed = np.safe_normalize(airspeed, _TINY)
+        v2 = speed * speed
+        along = np.dot(wing_force, unit)  # F · Û
+        perp = wing_force - np.scale(along, unit)  # F⊥
+        lift = np.safe_sqrt(np.dot(perp, perp), _TINY)
         tilt_w = self.induced_power_factor * induced_speed(lift, speed, self.disc_area, rho)  # k w
         hyp = np.safe_sqrt(v2 + tilt_w * tilt_w, _TINY)
         hyp_inv = np.where(hyp > 0.0, 1.0 / np.where(hyp > 0.0, hyp, 1.0), 0.0)
         cos_minus_1 = np.where(hyp > 0.0, speed * hyp_inv - 1.0, 0.0)  # the lift's tilt: F⊥ (cos ε − 1)
         backward = lift * tilt_w * hyp_inv + 0.5 * rho * self.parasite_area * v2  # L sin ε + ½ ρ V² S_b C_Db, against Û
-        return np.vector(cos_minus_1 * px - backward * ux * inv, cos_minus_1 * py - backward * uy * inv, cos_minus_1 * pz - backward * uz * inv)
+        return np.scale(cos_minus_1, perp) - np.scale(backward, unit)

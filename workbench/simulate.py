@@ -456,6 +456,7 @@ class Simulator:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError("dt", dt, "a positive time step (s)")
         self.gravity = tuple(float(g) for g in gravity)
+        self.weight = float(self.skeleton.total_mass) * float(_numpy.linalg.norm(self.gravity))  #: the bird's weight m|g|, N
         self.n_f = int(feathers.n_states)
         self.layout = StateLayout(self.n_f)
         self.names = state_names(tuple(feathers.state_names))
@@ -571,30 +572,34 @@ class Simulator:
         return _cat([q1, v1, s1, f1]), _cat([force, tau, back])
 
     def _aero_numpy(self, q, v, s, feat, wind):
-        air, trunk, body = self._extra_drag(q, v, wind) if self.bird.extra_drag is not None else (wind, None, None)
-        air = _numpy.asarray(air, dtype=float).reshape(3)
+        air, trunk = self._air_and_body(q, v, wind)
         fext, frate, fstiff = self.feathers.evaluate(q, v, s, feat, air)
         b = _numpy.asarray(self.feathers.backward_speeds(q, v, s, feat, air), dtype=float)
         back = float(_numpy.max(b**2)) if b.size else 0.0
         fext = _numpy.array(fext, dtype=float)
+        fext[0, 0:3] += trunk
         force = _numpy.asarray(self._world_force(q, fext), dtype=float).reshape(3)
-        if trunk is not None:
-            fext[0, 0:3] += _numpy.asarray(trunk, dtype=float).reshape(3)
-            force = force + _numpy.asarray(body, dtype=float).reshape(3)
         return fext, _numpy.asarray(frate, dtype=float).reshape(-1), _numpy.asarray(fstiff, dtype=float).reshape(-1), force, _numpy.array([back])
 
     def _extra_drag(self, q, v, wind):
-        """The air the feathers meet and the body's drag (:mod:`workbench.extra_drag`).
+        """The air the feathers meet and the body's drag (:mod:`workbench.extra_drag`); numpy or CasADi.
 
-        ``(wind + downwash (world, 3), body drag on the trunk (trunk frame, 3), the same in the world (3))``.
+        ``(wind + downwash (world, 3), body drag on the trunk (trunk frame, 3))``.
         """
         R = quat_to_rotation(q[3:7])
         airspeed = _flat3(mm(R, v[0:3]) - wind)  # the trunk origin's velocity through the air, world
-        up = _flat3(R[:, 2])
         extra = self.bird.extra_drag
-        weight = float(self.skeleton.total_mass) * float(_numpy.linalg.norm(self.gravity))
-        downwash, body = (_column(a) for a in (extra.downwash(airspeed, up, weight), extra.parasite(airspeed)))
-        return wind + downwash, mm(R.T, body), body
+        downwash = extra.downwash(airspeed, _flat3(R[:, 2]), self.weight)
+        body = extra.parasite(airspeed)
+        return wind + _column(downwash), mm(R.T, _column(body))
+
+    def _air_and_body(self, q, v, wind):
+        """numpy: the air the feathers meet (3,) and the trunk's body drag (trunk frame, 3,), zero without extra drag."""
+        wind = _numpy.asarray(wind, dtype=float).reshape(3)
+        if self.bird.extra_drag is None:
+            return wind, _numpy.zeros(3)
+        air, trunk = self._extra_drag(q, v, wind)
+        return _numpy.asarray(air, dtype=float).reshape(3), _numpy.asarray(trunk, dtype=float).reshape(3)
 
     def _world_force(self, q, fext):
         """Sum of the links' aerodynamic forces rotated to the world (3,)."""
@@ -663,7 +668,7 @@ class Simulator:
         else:  # the downwash joins the wind; the body's drag acts on the trunk (body 0): one more SX function
             ws = SX.sym("wind", 3)
             extra_fn = _ca.Function("extra_drag", [q, v, ws], list(self._extra_drag(q, v, ws)))
-            air, trunk, body = extra_fn(qm, vm, wm)
+            air, trunk = extra_fn(qm, vm, wm)
             fext, frate, fstiff, back = feathers_function(qm, vm, sm, fm, air)
             fext = fext + _ca.vertcat(_ca.horzcat(trunk.T, _ca.MX.zeros(1, 3)), _ca.MX.zeros(nb - 1, 6))
             force = world_fn(qm, fext)
@@ -724,11 +729,9 @@ class Simulator:
         drag = _numpy.zeros_like(lift)
         for i, k in enumerate(steps):
             q, v, s, f = self.layout.split(trajectory.states[k])
-            air, body = winds[k], 0.0
-            if self.bird.extra_drag is not None:  # the feathers meet the downwash too; the body's drag is the trunk's
-                air, _, body = self._extra_drag(q, v, _numpy.asarray(winds[k], dtype=float))
+            air, trunk = self._air_and_body(q, v, winds[k])  # with extra drag: the downwash, the trunk's body drag
             loads = self.feathers.segment_loads(q, v, s, f, air)
-            link_force[i, 0] += body
+            link_force[i, 0] += _numpy.asarray(quat_to_rotation(q[3:7]), dtype=float) @ trunk
             start = 0
             for g in groups:
                 load = loads[g.name]
@@ -775,9 +778,7 @@ class Simulator:
             v = _numpy.zeros(self.tree.nv)
             v[0:3] = _numpy.asarray(R[0]).T @ _numpy.array([speed, 0.0, 0.0])
             v[6:] = qd[joints]
-            air, trunk = _numpy.zeros(3), _numpy.zeros(3)
-            if self.bird.extra_drag is not None:  # the downwash of the weight at this speed, the body's drag
-                air, trunk, _ = self._extra_drag(q, v, air)
+            air, trunk = self._air_and_body(q, v, _numpy.zeros(3))  # with extra drag: the downwash at this speed, the body's drag
             fext = _numpy.array(self.feathers.evaluate(q, v, qa[_TAIL_SPREAD], x_f, air)[0], dtype=float)
             fext[0, :3] += trunk
             com = _numpy.asarray(sk.center_of_mass(q), dtype=float).reshape(3)
@@ -786,7 +787,7 @@ class Simulator:
                 f = Rb @ fext[b, :3]
                 force[i] += f
                 moment[i] += Rb @ fext[b, 3:] + _numpy.cross(pb - com, f)
-        return TetheredBeat(times, force, moment, sk.total_mass * float(_numpy.linalg.norm(self.gravity)), speed, float(pitch))
+        return TetheredBeat(times, force, moment, self.weight, speed, float(pitch))
 
     # -- rollouts --------------------------------------------------------------------------
 

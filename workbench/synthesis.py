@@ -716,9 +716,8 @@ class BeatProblem:
         yardstick (``summary.json``'s ``cruise_power_over_pennycuick``).
         """
         times = _numpy.asarray(trajectory.times, dtype=float)
-        weight = float(self.simulator.skeleton.total_mass) * float(_numpy.linalg.norm(self.simulator.gravity))
         top_speed = float(_numpy.max(self.scenario.path.speeds))
-        return float(results.positive_joint_work(trajectory).sum()) / (float(times[-1] - times[0]) * weight * top_speed)
+        return float(results.positive_joint_work(trajectory).sum()) / (float(times[-1] - times[0]) * self.simulator.weight * top_speed)
 
     def objective(self, vector):
         """``(E + w_P power, terms)`` of a candidate, for :func:`workbench.anneal.anneal`; a diverged one is ``(inf, inf, ...)``.
