@@ -190,7 +190,42 @@ def test_the_feathers_meet_the_downwash_and_the_trunk_the_body_drag(simulators):
     numpy.testing.assert_allclose(fext[0, 0:3], fext0[0, 0:3] + R.T @ body, rtol=1e-12, atol=1e-12)
     numpy.testing.assert_array_equal(fext[1:], fext0[1:])
     assert abs(numpy.dot(downwash, airspeed)) < 1e-12 and downwash[2] < 0.0  # across the flight, down
-    assert numpy.linalg.norm(downwash) == pytest.approx(1.2 * float(induced_speed(weight, numpy.linalg.norm(airspeed), extra.disc_area)))
+    n = R[:, 2] - (R[:, 2] @ airspeed) / (airspeed @ airspeed) * airspeed  # the trunk's up across the airspeed
+    held = weight * n[2] / numpy.linalg.norm(n)  # the weight's share the wing holds across the path
+    assert 0.9 * weight < held < weight
+    assert numpy.linalg.norm(downwash) == pytest.approx(1.2 * float(induced_speed(held, numpy.linalg.norm(airspeed), extra.disc_area)))
+
+
+@pytest.mark.parametrize("gamma_deg", [0.0, 10.0, 30.0, 60.0])
+def test_the_disc_carries_the_weight_across_the_path(gamma_deg):
+    """A glide at γ below the horizon, trunk along the path: the disc carries W cos γ (the glide's lift), not W."""
+    weight, gamma = 40.0, math.radians(gamma_deg)
+    air = 15.0 * numpy.array([math.cos(gamma), 0.0, -math.sin(gamma)])
+    up = numpy.array([math.sin(gamma), 0.0, math.cos(gamma)])  # the trunk's dorsal axis, perpendicular to the path
+    w = numpy.linalg.norm(DRAG.downwash(air, up, weight))
+    assert w == pytest.approx(DRAG.induced_power_factor * float(induced_speed(weight * math.cos(gamma), 15.0, DRAG.disc_area)), rel=1e-12)
+
+
+@pytest.mark.parametrize(
+    "air, up",
+    [
+        ([0.0, 0.0, -15.0], [1.0, 0.0, 0.0]),  # a vertical dive: no weight across the path
+        ([15.0, 0.0, 0.0], [0.0, 0.0, -1.0]),  # upside down
+        ([15.0, 0.0, 0.0], [0.0, 1.0, 0.0]),  # on its side, rolled 90°
+        ([15.0, 0.0, 0.0], [0.0, 0.6, -0.8]),  # rolled past 90°
+    ],
+)
+def test_no_downwash_without_weight_to_carry_on_the_trunks_side(air, up):
+    """Nothing to carry on the back's side: no downwash, never an upwash that would roll the bird further."""
+    assert numpy.linalg.norm(DRAG.downwash(numpy.array(air), numpy.array(up), 40.0)) == 0.0
+
+
+def test_the_downwash_follows_the_simulators_gravity():
+    """The world's up is against the simulator's gravity: with gravity along +x, a bird whose back faces -x carries its weight."""
+    sim = Simulator(load_bird("eagle").with_extra_drag(), mode="numpy", gravity=(9.81, 0.0, 0.0))
+    assert sim._vertical == (-1.0, 0.0, 0.0)
+    w = DRAG.downwash(numpy.array([0.0, 0.0, 15.0]), numpy.array([-1.0, 0.0, 0.0]), 40.0, vertical=sim._vertical)
+    assert w[0] > 0.0 and w[1] == 0.0 and w[2] == 0.0  # the air moves along gravity, +x
 
 
 def test_the_downwash_makes_the_textbook_induced_drag_in_fast_flight():

@@ -24,8 +24,13 @@ Pennycuick 2008, ch. 3) and Pennycuick's body drag:
   mechanics; ``k`` is Pennycuick's induced power factor (1.2: a real wing
   sheds a less even wake than the ideal disc). The disc carries the weight,
   as in Pennycuick's power curve, not the lift of the moment: a pull-up's or
-  a flare's extra lift makes no extra induced drag here. Quasi-steady, as
-  §4.4's forces.
+  a flare's extra lift makes no extra induced drag here. More exactly it
+  carries the part of the weight the wing must hold across the path,
+  ``W max(0, n · ẑ)``, ``n`` the trunk's up made perpendicular to ``U``:
+  ``W cos γ`` in a glide at ``γ``, nothing in a vertical dive or upside down
+  (the wake then has no weight to carry on that side; with the whole ``W``
+  such a bird met an upwash that rolled it further, eagle-full rolled
+  past 170°). Quasi-steady, as §4.4's forces.
 * **parasite drag** (:meth:`ExtraDrag.parasite`): ``½ ρ V² S_b C_Db``
   against ``U`` on the trunk, with Pennycuick 2008's body frontal area
   ``S_b = 0.00813 m^0.666`` m² (:func:`body_frontal_area`) and
@@ -122,16 +127,21 @@ class ExtraDrag:
         """``S_b C_Db``, m²: the parasite drag is ``½ ρ V² S_b C_Db``."""
         return self.body_frontal_area * self.body_drag_coefficient
 
-    def downwash(self, airspeed, up, weight, rho=AIR_DENSITY):
+    def downwash(self, airspeed, up, weight, rho=AIR_DENSITY, vertical=(0.0, 0.0, 1.0)):
         """The air's downward velocity at the wings, world, m/s: ``-k w n``, to add to the wind the feathers meet.
 
         ``airspeed``: the trunk's velocity through the air (world, m/s);
         ``up``: the trunk's dorsal axis (world); ``n`` is ``up`` made
-        perpendicular to the airspeed (``up`` itself at rest); ``weight``: N.
-        The direction follows the trunk, not the lift of the moment: a bird
-        pitched past the vertical or upside down gets the downwash from the
-        wrong side: the likely cause of eagle-full's roll-over (README: one
-        experiment that turns it off upside down stops the roll).
+        perpendicular to the airspeed (``up`` itself at rest); ``weight``: N;
+        ``vertical``: the world's up, against gravity (a unit vector).
+
+        The disc carries the share of the weight that a wing lifting along
+        ``n`` must hold to keep the path against gravity, ``W max(0, n · ẑ)``
+        (module docstring): all of it in level flight, ``W cos γ`` in a glide
+        at ``γ``, none in a vertical dive or with the back to the ground (a
+        bird upside down gets no downwash from the wrong side). A coordinated
+        turn's extra lift (``W / cos φ`` against this ``W cos φ``) is left
+        out, like a flare's.
         One vector (numpy ``(3,)`` or a CasADi row ``(1, 3)``) or numpy rows ``(n, 3)``.
         """
         v2 = np.dot(airspeed, airspeed)
@@ -139,7 +149,10 @@ class ExtraDrag:
         along = np.dot(up, airspeed) * inv2
         (ux, uy, uz), (nx, ny, nz) = np.components(airspeed), np.components(up)
         normal, _ = np.safe_normalize(np.vector(nx - along * ux, ny - along * uy, nz - along * uz), _TINY)
-        return np.scale(-self.induced_power_factor * induced_speed(weight, np.safe_sqrt(v2, _TINY), self.disc_area, rho), normal)
+        vx, vy, vz = (float(c) for c in vertical)
+        nx, ny, nz = np.components(normal)
+        held = weight * np.maximum(nx * vx + ny * vy + nz * vz, 0.0)  # W max(0, n · ẑ)
+        return np.scale(-self.induced_power_factor * induced_speed(held, np.safe_sqrt(v2, _TINY), self.disc_area, rho), normal)
 
     def parasite(self, airspeed, rho=AIR_DENSITY):
         """The body's drag ``-½ ρ |U| U S_b C_Db``, world, N (same shapes as :meth:`downwash`)."""

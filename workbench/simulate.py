@@ -457,6 +457,8 @@ class Simulator:
             raise ParameterError("dt", dt, "a positive time step (s)")
         self.gravity = tuple(float(g) for g in gravity)
         self.weight = float(self.skeleton.total_mass) * float(_numpy.linalg.norm(self.gravity))  #: the bird's weight m|g|, N
+        g = _numpy.linalg.norm(self.gravity)
+        self._vertical = tuple(-_numpy.asarray(self.gravity) / g) if g > 0 else (0.0, 0.0, 1.0)  # the world's up, against gravity
         self.n_f = int(feathers.n_states)
         self.layout = StateLayout(self.n_f)
         self.names = state_names(tuple(feathers.state_names))
@@ -589,7 +591,7 @@ class Simulator:
         R = quat_to_rotation(q[3:7])
         airspeed = _flat3(mm(R, v[0:3]) - wind)  # the trunk origin's velocity through the air, world
         extra = self.bird.extra_drag
-        downwash = extra.downwash(airspeed, _flat3(R[:, 2]), self.weight)
+        downwash = extra.downwash(airspeed, _flat3(R[:, 2]), self.weight, vertical=self._vertical)
         body = extra.parasite(airspeed)
         return wind + _column(downwash), mm(R.T, _column(body))
 
