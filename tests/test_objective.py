@@ -483,3 +483,264 @@ def test_evaluate_passes_the_previous_facing_on_a_vertical_path():
         np.testing.assert_allclose(ev.desired_orientation, want, rtol=1e-12, atol=1e-15)
         got[forward] = ev.desired_orientation
     assert obj.rotation_angle(*got.values()) > 0.5  # the facing kept differs
+
+
+# --- the smooth E (objective.Smoothing, for gradient methods) against its formulas written out here -------
+
+
+def softplus(x, k):
+    """``log(1 + e^(k x)) / k``, written independently of ``smooth_ramp``'s form."""
+    return np.logaddexp(0.0, k * np.asarray(x, dtype=float)) / k
+
+
+def power_mean(x, weights, k):
+    """``(Σ w x^k / Σ w)^(1/k)`` down the first axis (per column)."""
+    x, weights = np.asarray(x, dtype=float), np.asarray(weights, dtype=float)
+    weights = weights.reshape((-1,) + (1,) * (x.ndim - 1))
+    return (np.sum(weights * x**k, axis=0) / np.sum(weights)) ** (1.0 / k)
+
+
+def logistic_upstroke(phi, alpha, k):
+    """σ(k d), d the signed phase distance into the upstroke [2π u_α, 2π), to its nearer end."""
+    up = 2 * math.pi * alpha
+    d = np.where(phi >= up, np.minimum(phi - up, 2 * math.pi - phi), -np.minimum(phi, up - phi))
+    return 1.0 / (1.0 + np.exp(-k * d))
+
+
+def test_smoothing_takes_only_a_positive_finite_sharpness():
+    import casadi
+
+    for bad in (0.0, -1.0, float("nan"), float("inf"), "20", None):
+        with pytest.raises(ParameterError, match="sharpness"):
+            obj.Smoothing(bad)
+    assert obj.Smoothing().sharpness == 20.0
+    assert obj.Smoothing(np.float64(3.5)).sharpness == 3.5 and obj.Smoothing(7).sharpness == 7
+    obj.Smoothing(casadi.SX.sym("k"))  # one compiled objective for every sharpness
+
+
+@pytest.mark.parametrize("k", [0.5, 4.0, 40.0])
+def test_smooth_ramp_is_softplus(k):
+    x = np.array([-30.0, -2.0, -0.1, 0.0, 0.05, 1.0, 25.0])
+    np.testing.assert_allclose(obj.smooth_ramp(x, obj.Smoothing(k)), softplus(x, k), rtol=1e-12, atol=1e-15)  # log(1 + e^-kx) rounds below 1e-15
+    np.testing.assert_array_equal(obj.smooth_ramp(x), np.maximum(x, 0.0))  # no smoothing: the ramp itself
+
+
+def test_smooth_max_is_the_time_weighted_power_mean():
+    x = np.array([[0.2, 3.0], [1.5, 0.1], [0.7, 2.0], [1.4, 0.0]])
+    w = np.array([0.5, 2.0, 1.0, 0.25])
+    for k in (1.0, 3.0, 30.0):
+        got = obj.smooth_max(x, w[:, None], obj.Smoothing(k))
+        np.testing.assert_allclose(got, power_mean(x, w, k), rtol=1e-12)
+        np.testing.assert_allclose(obj.smooth_max(x[:, 0], w, obj.Smoothing(k)), power_mean(x[:, 0], w, k), rtol=1e-12)
+    np.testing.assert_array_equal(obj.smooth_max(x, None), [1.5, 3.0])
+    # all zero: 0, not NaN (the power mean is taken relative to the exact max)
+    np.testing.assert_array_equal(obj.smooth_max(np.zeros((3, 2)), np.ones((3, 1)), obj.Smoothing(5.0)), [0.0, 0.0])
+
+
+def test_smooth_max_on_casadi_columns_is_the_numpy_one():
+    import casadi
+
+    x = np.array([[0.2, 3.0], [1.5, 0.1], [0.7, 2.0]])
+    w = np.array([0.5, 2.0, 1.0])
+    X = casadi.SX.sym("x", 3, 2)
+    f = casadi.Function("f", [X], [obj.smooth_max(X, casadi.DM(w), obj.Smoothing(6.0))])
+    np.testing.assert_allclose(np.asarray(f(x)).reshape(-1), power_mean(x, w, 6.0), rtol=1e-12)
+
+
+def test_smooth_upstroke_indicator_is_a_logistic_of_the_phase_distance():
+    alpha, k = 0.3, 7.0
+    phi = np.array([0.0, 0.05, 0.5, 0.59, 0.61, 0.7, 1.2, 1.9, 1.99]) * math.pi
+    smooth = obj.upstroke_indicator(phi, alpha, obj.Smoothing(k))
+    np.testing.assert_allclose(smooth, logistic_upstroke(phi, alpha, k), rtol=1e-12, atol=1e-15)  # tanh's and exp's roundings near 0
+    assert smooth[0] == 0.5  # φ = 0 = 2π: on the downstroke's start, the upstroke's end
+    assert (smooth[phi >= 0.6 * math.pi] > 0.5).all() and (smooth[1:][phi[1:] < 0.6 * math.pi] < 0.5).all()
+    np.testing.assert_array_equal(obj.upstroke_indicator(phi, alpha), phi >= 0.6 * math.pi)
+
+
+def test_smooth_upstroke_mask_follows_each_beat():
+    beats = [WingbeatParams(alpha=0.3, duration=0.2), WingbeatParams(alpha=0.6, duration=0.1)]
+    starts = [0.0, 0.2]
+    t = np.linspace(-0.05, 0.35, 57)
+    k = 9.0
+    mask = obj.upstroke_mask(t, beats, starts, smoothing=obj.Smoothing(k))
+    assert mask.dtype == float
+    which = np.where(t < 0.2, 0, 1)
+    a = np.array([beats[i].alpha for i in which])
+    T = np.array([beats[i].duration for i in which])
+    phi = np.mod(math.pi * (1 + a) + 2 * math.pi * (t - np.array(starts)[which]) / T, 2 * math.pi)
+    expected = np.array([logistic_upstroke(p, ai, k) for p, ai in zip(phi, a)])
+    np.testing.assert_allclose(mask, expected, rtol=1e-12, atol=1e-15)
+
+
+def test_smooth_angular_velocity_term_by_hand():
+    t = np.array([0.0, 0.01, 0.03, 0.04, 0.07])
+    w = np.array([[1.0, 0.0, 0.0], [0.0, 3.0, 4.0], [2.0, 2.0, 1.0], [0.0, 0.0, 0.5], [6.0, 0.0, 0.0]])
+    speed = np.linalg.norm(w, axis=1)
+    dt = np.diff(t)
+    trapezoid = np.concatenate([[dt[0] / 2], (dt[1:] + dt[:-1]) / 2, [dt[-1] / 2]])
+    for k, dpsi, gamma in ((3.0, 0.05, 0.5), (12.0, 0.3, 0.2)):
+        excess = gamma * np.sum(0.5 * (speed[1:] + speed[:-1]) * dt) + (1 - gamma) * power_mean(speed, trapezoid, k) * 0.07 - dpsi
+        got = obj.angular_velocity_term(t, w, dpsi, gamma, smoothing=obj.Smoothing(k))
+        assert got == pytest.approx(float(softplus(excess, k)) ** 2, rel=1e-12)
+        assert got != pytest.approx(obj.angular_velocity_term(t, w, dpsi, gamma), rel=1e-3)  # the smooth one is another number
+
+
+def test_smooth_upstroke_torque_term_by_hand():
+    t = np.array([0.0, 0.02, 0.03, 0.06, 0.08])
+    tau = np.array([[1.0, -2.0], [0.5, 3.0], [-4.0, 0.2], [2.0, 1.0]])
+    up = np.array([0.1, 0.9, 0.6, 0.0])
+    mass, alpha, gamma, k = 1.7, 0.35, 0.1, 5.0
+    dt = np.diff(t)
+    sq = tau**2 * up[:, None]
+    per_dof = gamma / (alpha * 0.08) * (sq * dt[:, None]).sum(axis=0) + (1 - gamma) * power_mean(sq, dt, k)
+    got = obj.upstroke_torque_term(t, tau, up, mass, alpha, gamma, smoothing=obj.Smoothing(k))
+    assert got == pytest.approx(per_dof.sum() / mass**2, rel=1e-12)
+
+
+def hand_smooth_evaluation(traj, path, weights, mass, beat, k, k0=0, wind_end=(0.0, 0.0, 0.0)):
+    """The smooth E of one window, written out here: softplus ramps, power-mean maxima, the logistic upstroke."""
+    from workbench.path import desired_orientation_from_frame, facing_fallback
+
+    t = np.asarray(traj.times)[k0:]
+    pos, vel = traj.position[k0:], traj.velocity[k0:]
+    quat, omega = traj.quaternion[k0:], traj.angular_velocity[k0:]
+    dt, span = np.diff(t), t[-1] - t[0]
+    s1 = path.closest(pos[-1])
+    speeds = np.linalg.norm(vel, axis=1)
+    tangent, curvature, normal = path.frame(s1)
+    q_star = desired_orientation_from_frame(
+        tangent, curvature * normal, path.speed(s1), speeds[0], speeds[-1], span, wind=np.asarray(wind_end),
+        fallback_heading=facing_fallback(path, s1), ramp=lambda x: softplus(x, k),
+    )  # fmt: skip
+    q_star = np.asarray(q_star, dtype=float).reshape(4)
+
+    def angle(a, b):
+        a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+        return 2.0 * math.acos(min(1.0, abs(float(a @ b))))
+
+    dpsi = angle(quat[0], q_star)
+    w = np.linalg.norm(omega, axis=1)
+    trapezoid = np.concatenate([[dt[0] / 2], (dt[1:] + dt[:-1]) / 2, [dt[-1] / 2]])
+    E_w = float(softplus(0.5 * np.sum(0.5 * (w[1:] + w[:-1]) * dt) + 0.5 * power_mean(w, trapezoid, k) * span - dpsi, k)) ** 2
+    a = float(beat.alpha)
+    phi = np.mod(math.pi * (1 + a) + 2 * math.pi * t[:-1] / float(beat.duration), 2 * math.pi)
+    twist = [TREE_DOFS.index("forearm_twist_left"), TREE_DOFS.index("forearm_twist_right")]
+    sq = np.asarray(traj.joint_torques)[k0:, twist] ** 2 * logistic_upstroke(phi, a, k)[:, None]
+    E_u = float(np.sum(0.1 / (a * span) * (sq * dt[:, None]).sum(axis=0) + 0.9 * power_mean(sq, dt, k))) / mass**2
+    terms = {
+        "E_p": float(np.sum((pos[-1] - path.point(s1)) ** 2)),
+        "E_v": float(np.sum((vel[-1] - path.velocity(s1)) ** 2)),
+        "E_r": angle(quat[-1], q_star) ** 2,
+        "E_w": E_w,
+        "E_u": E_u,
+        "E_f": float(np.sum(np.asarray(traj.feather_backward_sq)[k0:] * dt) / span),
+    }
+    wv = [weights.w_p, weights.w_v, weights.w_r, weights.w_w, weights.w_u, weights.w_f]
+    total = sum(wk * terms[key] for wk, key in zip(wv, obj.TERMS))
+    return terms, total, dict(s1=s1, q_star=q_star, dpsi=dpsi, point=path.point(s1), velocity=path.velocity(s1))
+
+
+def test_smooth_evaluate_on_a_made_up_trajectory_every_term_by_hand():
+    """evaluate(smoothing=...) against the smooth formulas, and visibly apart from the exact E (else nothing is checked)."""
+    bird = load_bird("eagle")
+    traj = made_up_trajectory()
+    path = FlightPath(np.array([[0.0, 0.0, 0.0], [2.0, 0.5, 0.0], [6.0, 0.0, -0.2]]), np.array([10.0, 11.0, 12.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    k = 6.0
+    for k0 in (0, 7):
+        t0 = None if k0 == 0 else traj.times[k0]
+        ev = obj.evaluate(traj, path, bird.weights, 0.7, [beat], [0.0], t0=t0, smoothing=obj.Smoothing(k))
+        hand = hand_smooth_evaluation(traj, path, bird.weights, 0.7, beat, k, k0=k0, wind_end=traj.wind[-1])
+        assert_matches_hand(ev, hand, bird.weights)
+        exact = obj.evaluate(traj, path, bird.weights, 0.7, [beat], [0.0], t0=t0)
+        for key in ("E_r", "E_w", "E_u"):  # what smoothing changes here: the braking ramp, the maxima, the indicator
+            assert getattr(ev.terms, key) != pytest.approx(getattr(exact.terms, key), rel=1e-4), key
+
+
+def test_smooth_evaluate_tends_to_the_exact_one():
+    bird = load_bird("eagle")
+    traj = made_up_trajectory()
+    path = FlightPath(np.array([[0.0, 0.0, 0.0], [2.0, 0.5, 0.0], [6.0, 0.0, -0.2]]), np.array([10.0, 11.0, 12.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    exact = obj.evaluate(traj, path, bird.weights, 0.7, [beat], [0.0])
+    sharp = obj.evaluate(traj, path, bird.weights, 0.7, [beat], [0.0], smoothing=obj.Smoothing(1e4))
+    np.testing.assert_allclose(sharp.terms.as_array(), exact.terms.as_array(), rtol=2e-3)
+    np.testing.assert_allclose(sharp.desired_orientation, exact.desired_orientation, atol=1e-4)
+
+
+def _window_pieces(traj, path, beat, k0, smoothing):
+    """window_terms' arguments from a trajectory, the way evaluate computes them."""
+    ev = obj.evaluate(traj, path, load_bird("eagle").weights, 0.7, [beat], [0.0], t0=traj.times[k0], smoothing=smoothing)
+    t = np.asarray(traj.times)[k0:]
+    twist = [TREE_DOFS.index("forearm_twist_left"), TREE_DOFS.index("forearm_twist_right")]
+    up = obj.upstroke_mask(t[:-1], [beat], [0.0], smoothing=smoothing)
+    pieces = (
+        t, traj.position[-1], traj.velocity[-1], traj.quaternion[k0], traj.quaternion[-1], traj.angular_velocity[k0:],
+        np.asarray(traj.joint_torques)[k0:, twist], up.astype(float), np.asarray(traj.feather_backward_sq)[k0:],
+        ev.path_point, ev.path_velocity, ev.desired_orientation, 0.7, float(beat.alpha),
+    )  # fmt: skip
+    return ev, pieces
+
+
+@pytest.mark.parametrize("sharpness", [None, 6.0])
+def test_window_terms_are_evaluates_terms(sharpness):
+    """The shim's six terms (the symbolic objective's) from evaluate's own pieces: the same numbers, numpy and CasADi."""
+    import casadi
+
+    traj = made_up_trajectory()
+    path = FlightPath(np.array([[0.0, 0.0, 0.0], [2.0, 0.5, 0.0], [6.0, 0.0, -0.2]]), np.array([10.0, 11.0, 12.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    smoothing = None if sharpness is None else obj.Smoothing(sharpness)
+    ev, pieces = _window_pieces(traj, path, beat, 5, smoothing)
+    got = obj.window_terms(*pieces, smoothing=smoothing)
+    np.testing.assert_allclose([float(g) for g in got], ev.terms.as_array(), rtol=1e-11)
+    # CasADi: every array a symbol of its numpy shape's CasADi form, evaluated at the same numbers
+    t, p1, v1, qa, qb, w, tau, up, b, point, vel, qd, mass, alpha = pieces
+    n = len(t) - 1
+    syms = [casadi.SX.sym(name, *shape) for name, shape in (
+        ("t", (n + 1, 1)), ("p1", (1, 3)), ("v1", (1, 3)), ("qa", (1, 4)), ("qb", (1, 4)), ("w", (n + 1, 3)),
+        ("tau", (n, 2)), ("up", (n, 1)), ("b", (n, 1)), ("point", (1, 3)), ("vel", (1, 3)), ("qd", (1, 4)),
+    )]  # fmt: skip
+    f = casadi.Function("terms", syms, list(obj.window_terms(*syms, mass, alpha, smoothing=smoothing)))
+    values = [t[:, None], p1[None], v1[None], qa[None], qb[None], w, tau, up[:, None], b[:, None], point[None], vel[None], qd[None]]
+    np.testing.assert_allclose([float(x) for x in f(*values)], ev.terms.as_array(), rtol=1e-10)
+
+
+def test_window_terms_take_their_gammas():
+    traj = made_up_trajectory()
+    path = FlightPath(np.array([[0.0, 0.0, 0.0], [2.0, 0.5, 0.0], [6.0, 0.0, -0.2]]), np.array([10.0, 11.0, 12.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    ev, pieces = _window_pieces(traj, path, beat, 0, None)
+    t, w, tau, up = pieces[0], pieces[5], pieces[6], pieces[7]
+    got = obj.window_terms(*pieces, gamma_w=0.2, gamma_u=0.7)
+    assert float(got[3]) == pytest.approx(obj.angular_velocity_term(t, w, ev.start_angle, 0.2), rel=1e-12)
+    assert float(got[4]) == pytest.approx(obj.upstroke_torque_term(t, tau, up.astype(bool), 0.7, 0.3, 0.7), rel=1e-12)
+    assert float(got[3]) != pytest.approx(ev.terms.E_w, rel=1e-3) and float(got[4]) != pytest.approx(ev.terms.E_u, rel=1e-3)
+
+
+def test_rotation_angle_normalises_and_rejects_any_zero_quaternion_of_a_batch():
+    rng = np.random.default_rng(11)
+    a, b = rng.normal(size=(5, 4)), rng.normal(size=(5, 4))
+    unit = obj.rotation_angle(a / np.linalg.norm(a, axis=1)[:, None], b / np.linalg.norm(b, axis=1)[:, None])
+    np.testing.assert_allclose(obj.rotation_angle(3.0 * a, 0.25 * b), unit, rtol=1e-12)  # any length: the same orientations
+    np.testing.assert_allclose(obj._rotation_angle(3.0 * a, 0.25 * b), unit, rtol=1e-12)
+    for zeroed in (a, b):
+        bad = zeroed.copy()
+        bad[2] = 0.0
+        with pytest.raises(ParameterError, match="quaternion"):
+            obj.rotation_angle(bad if zeroed is a else a, bad if zeroed is b else b)
+
+
+def test_symbolic_rotation_angle_squared_has_a_zero_gradient_at_equal_orientations():
+    """E_r = ψ² on CasADi (the gradient optimizers'): finite, zero derivative where ψ = 0, and ψ itself elsewhere."""
+    import casadi
+
+    qa, qb = casadi.SX.sym("qa", 1, 4), casadi.SX.sym("qb", 1, 4)
+    psi = obj._rotation_angle(qa, qb)
+    f = casadi.Function("f", [qa, qb], [psi, casadi.jacobian(psi**2, qa)])
+    q = np.array([[0.1, -0.3, 0.2, 0.9]]) / np.linalg.norm([0.1, -0.3, 0.2, 0.9])
+    value, grad = f(q, q)
+    assert float(value) == 0.0
+    assert np.all(np.isfinite(np.asarray(grad))) and np.allclose(np.asarray(grad), 0.0)
+    other = np.array([[0.5, 0.1, -0.2, 0.8]])
+    assert float(f(q, other)[0]) == pytest.approx(float(obj.rotation_angle(q[0], other[0])), rel=1e-12)
