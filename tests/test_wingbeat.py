@@ -543,3 +543,48 @@ def test_linear_blend_keeps_q_continuous_and_breaks_qdot_by_wdot_times_the_gap()
 def test_blend_rejects_an_unknown_weight_by_name():
     with pytest.raises(ParameterError, match="weight"):
         wb.blend(wb.WingbeatParams(), wb.WingbeatParams(), 0.1, weight="cubic")
+
+
+def test_straight_tail_untwists_the_tail():
+    """u7 = -lo / (hi - lo): the tail twist's target is 0 (§4.1's q* = lo + (hi - lo) u7)."""
+    twist = wb.CONTROLLED_DOFS.index("tail_twist")
+    for lo, hi in ((-30.0, 30.0), (-10.0, 50.0), (-45.0, 5.0)):
+        limits = dataclasses.replace(wb.DEFAULT_LIMITS, tail_twist=(math.radians(lo), math.radians(hi)))
+        u7 = limits.straight_tail()
+        assert u7 == pytest.approx(-lo / (hi - lo), rel=1e-12)
+        beat = dataclasses.replace(wb.WingbeatParams(), tail_twist=u7)
+        assert float(numpy.ravel(wb.targets(beat, 0.03, limits).q)[twist]) == pytest.approx(0.0, abs=1e-15)
+    for lo, hi in ((5.0, 30.0), (0.0, 30.0), (-30.0, 0.0), (-40.0, -5.0)):  # 0 outside, or on an end: no straight tail inside
+        limits = dataclasses.replace(wb.DEFAULT_LIMITS, tail_twist=(math.radians(lo), math.radians(hi)))
+        with pytest.raises(ParameterError, match="tail_twist"):
+            limits.straight_tail()
+
+
+def test_half_width_after_is_a_quarter_of_the_previous_beat():
+    for duration in (0.1, 0.35):
+        assert wb.half_width_after(wb.WingbeatParams(duration=duration)) == pytest.approx(0.25 * duration, rel=1e-15)
+
+
+def test_blended_targets_in_absolute_times():
+    """blended_targets: the first beat from its own start, the second from tT, blended over tT ± tb (numpy and a CasADi column)."""
+    first, second = random_beat(1), random_beat(2)
+    start, tb = 0.7, 0.02
+    transition = start + float(first.duration)
+    before = numpy.array([start + 0.001, transition - tb - 0.001])
+    got = wb.blended_targets(first, second, before, ODD_LIMITS, start, transition, tb)
+    numpy.testing.assert_allclose(got.q, wb.targets(first, before - start, ODD_LIMITS).q, rtol=1e-12, atol=1e-12)
+    after = numpy.array([transition + tb + 0.001, transition + 0.05])
+    got = wb.blended_targets(first, second, after, ODD_LIMITS, start, transition, tb)
+    numpy.testing.assert_allclose(got.q, wb.targets(second, after - transition, ODD_LIMITS).q, rtol=1e-12, atol=1e-12)
+    across = numpy.linspace(transition - tb, transition + tb, 7)
+    want = wb.blend(first, second, across - start, ODD_LIMITS, half_width=tb)
+    got = wb.blended_targets(first, second, across, ODD_LIMITS, start, transition, tb)
+    numpy.testing.assert_allclose(got.q, want.q, rtol=1e-12, atol=1e-12)
+    numpy.testing.assert_allclose(got.qdot, want.qdot, rtol=1e-10, atol=1e-10)
+    for times in (across[2:4], across):  # a CasADi column of two times, and of seven
+        ts = casadi.SX.sym("t", len(times))
+        tg = wb.blended_targets(first, second, ts, ODD_LIMITS, start, transition, tb)
+        q, qd = (numpy.array(x) for x in casadi.Function("f", [ts], [tg.q, tg.qdot])(times))
+        ref = wb.blended_targets(first, second, times, ODD_LIMITS, start, transition, tb)
+        numpy.testing.assert_allclose(q, ref.q, rtol=1e-12, atol=1e-12)
+        numpy.testing.assert_allclose(qd, ref.qdot, rtol=1e-10, atol=1e-10)
