@@ -33,6 +33,13 @@ as a node, the motion sampled without aliasing the wingbeat, the paths as
 lines, y up, metres) or, with --format bvh, the 11 links as BVH (flight.bvh);
 both import into Blender with its default options (workbench.export).
 
+  workbench view results/eagle/eagle-cruise
+
+writes flight.html, one self-contained web page that plays the flight in a
+browser: the same GLB and Google's model-viewer (vendored, with three.js)
+inlined, so it works offline, opened from disk; play/pause, a time slider,
+slow motion, the camera orbiting with the mouse (workbench.viewer).
+
   workbench new-bird gull --mass 0.28 --span 0.963 --wing-area 0.0986 --out gull.toml
   workbench new-path gull.toml --kind cruise --out gull-cruise.toml
 
@@ -747,6 +754,15 @@ def export_flight(result_dir, fmt, out=None, rate=None) -> list[Path]:
     return [path]
 
 
+def view_flight(result_dir, out=None, rate=None) -> list[Path]:
+    """``workbench view``: the self-contained web page of a results folder's flight (:func:`workbench.viewer.view_flight`)."""
+    from workbench.viewer import view_flight as view
+
+    path, what = view(result_dir, out, rate)
+    _say(f"wrote {path}: {what}")
+    return [path]
+
+
 def _add_bird(command, default: str | None, default_text: str) -> None:
     """BIRD as a positional argument and as --bird, on every command (:func:`_bird`)."""
     what = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file"
@@ -852,6 +868,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     export.add_argument("--out", type=Path, default=None, metavar="FILE", help="the file to write (default: RESULT_DIR/flight.glb or flight.bvh)")
 
+    view_help = "write flight.html: a self-contained web page that plays a results folder's flight (its GLB and model-viewer inlined; works offline)"
+    view = commands.add_parser("view", help=view_help, description=view_help)
+    view.add_argument("result_dir", type=Path, metavar="RESULT_DIR", help="a results folder: workbench fly's or simulate's --out, or a shipped flight (lessons/data/flights/...)")
+    view.add_argument(
+        "--rate", type=float, default=None, metavar="HZ",
+        help=f"samples per second of the embedded GLB (default: as workbench export, {export_module_samples()} per the shortest wingbeat, or the saved states' rate if lower)",
+    )
+    view.add_argument("--out", type=Path, default=None, metavar="FILE", help="the page to write (default: RESULT_DIR/flight.html)")
+
     figures_help = "render Figures 5, 6 and 8 for one bird to PNG files"
     figures = commands.add_parser("figures", help=figures_help, description=figures_help)
     _add_bird(figures, "eagle", "eagle")
@@ -862,7 +887,7 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     args = _parser().parse_args(argv)
     try:
-        bird = None if args.command in ("new-bird", "export") else _bird(args)
+        bird = None if args.command in ("new-bird", "export", "view") else _bird(args)
         if args.command == "new-bird":
             written, complete = new_bird(
                 args.name, args.out, mass=args.mass, span=args.span, wing_area=args.wing_area, cruise_speed=args.cruise_speed,
@@ -886,6 +911,8 @@ def main(argv: list[str] | None = None) -> int:
             written, complete = compare_optimizers(bird, args.path, args.out, beats=args.beats, iterations=args.iterations, seed=args.seed, optimizers=names), True
         elif args.command == "export":
             written, complete = export_flight(args.result_dir, args.format, args.out, args.rate), True
+        elif args.command == "view":
+            written, complete = view_flight(args.result_dir, args.out, args.rate), True
         elif args.command == "simulate":
             out = args.out or Path("results") / Path(bird).stem / "flight"
             written, complete = simulate_default_beats(
