@@ -6,7 +6,7 @@ is recorded and aborted (there must be none). Once model-viewer reports the
 model loaded, two pictures of the playing flight a fraction of a wingbeat
 apart must show the bird (its brown feathers and body, near the middle) in
 different poses; after Pause two pictures half a second apart must be the
-same. WebGL runs on Chromium's SwiftShader with the suite's own flags
+same, and the time slider moves the paused bird to the time it shows. WebGL runs on Chromium's SwiftShader with the suite's own flags
 (conftest.py: headless, ``--disable-gpu``); nothing more is needed. The
 pictures go to ``ci-artifacts/screenshots/flight-viewer-*.png``.
 """
@@ -112,6 +112,11 @@ def test_the_page_plays_the_flight_offline_and_pause_stops_it(page, flight_page)
         still = page.evaluate(_STATE_JS)
         fourth, *_ = _picture(page, "paused-later")
 
+        page.fill("#time", "0.5")  # the slider, while paused (at the speed 0.05)
+        page.wait_for_timeout(300)
+        scrubbed = page.evaluate(_STATE_JS)
+        fifth, *_ = _picture(page, "scrubbed")
+
         console_errors = list(page.console_errors)
         # The harness itself: a request to a server is seen and stopped.
         page.evaluate("fetch('https://cdn.example.invalid/probe.js').catch(() => null)")
@@ -136,4 +141,6 @@ def test_the_page_plays_the_flight_offline_and_pause_stops_it(page, flight_page)
     assert paused["paused"] and paused["button"] == "Play"
     assert still["time"] == paused["time"] and still["readout"] == paused["readout"], "the clock ran on after Pause"
     assert np.array_equal(third, fourth), "the picture changed after Pause"
+    assert scrubbed["paused"] and scrubbed["time"] == pytest.approx(0.5, abs=1e-3) and scrubbed["readout"] == "t = 0.500 s of 1.144 s"
+    assert not np.array_equal(fourth, fifth), "the slider did not move the bird"
     assert not console_errors, console_errors
