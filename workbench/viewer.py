@@ -49,7 +49,7 @@ SPEEDS = (1.0, 0.5, 0.25, 0.1, 0.05)
 #: The speed the page starts at: a wingbeat of 87-170 ms lasts about half a second.
 DEFAULT_SPEED = 0.25
 
-#: The camera's start: azimuth and elevation (model-viewer's spherical coordinates about the GLB's y up), from behind and above on the bird's left.
+#: The camera's start: azimuth and elevation (model-viewer's spherical coordinates about the GLB's y up): behind the bird, above it, on its right (the GLB's +z is the bird's right at the start).
 CAMERA_ANGLES = "-35deg 70deg"
 #: The camera's distance from the trunk, in bird sizes (the diagonal of the first pose's node origins: 1.3 m for the eagle).
 CAMERA_DISTANCE_PER_SIZE = 3.4
