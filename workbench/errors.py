@@ -63,6 +63,15 @@ class BirdFileError(DataFileError):
     """
 
 
+class SweepSpecError(DataFileError):
+    """A sweep spec (``workbench sweep SPEC.toml``, :mod:`workbench.sweep`) is malformed.
+
+    The attributes of :class:`DataFileError`: ``path`` (the spec file),
+    ``field`` (the dotted field, ``"parameters.lift.x3_deg"``; ``""`` for the
+    file as a whole), ``expected`` and ``found``.
+    """
+
+
 class CompilationError(WorkbenchError, RuntimeError):
     """The chunk Function could not be compiled or loaded and ``mode="compiled"`` was asked for."""
 
