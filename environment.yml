@@ -2,7 +2,7 @@
 #   conda env create -f environment.yml && conda activate bird-flight-workbench
 #   python -m pip install --no-deps -e .
 # The lists below equal pyproject.toml's dependencies and its optional
-# dependencies (lessons, test); tests/test_packaging.py fails when they drift.
+# dependencies (lessons, test, sweep); tests/test_packaging.py fails when they drift.
 name: bird-flight-workbench
 channels:
   - conda-forge
@@ -33,5 +33,9 @@ dependencies:
   - nbclient>=0.10
   - playwright-python>=1.45
   - voila>=0.5,<0.6
+  # sweep (workbench sweep; also in the test extra)
+  - dask>=2024.4
+  - distributed>=2024.4
+  - pyarrow>=14
   # mutation testing (benchmarks/mutation.py)
   - mutmut==3.10.0

@@ -747,6 +747,31 @@ def export_flight(result_dir, fmt, out=None, rate=None) -> list[Path]:
     return [path]
 
 
+def sweep_command(spec, out=None, *, scheduler=None, workers=None, retry_failed=False) -> int:
+    """``workbench sweep``: every case of a sweep spec on Dask (:func:`workbench.sweep.run_sweep`); prints the files, returns the exit code.
+
+    0 when every case is ok, 3 when some failed (each with its error in the
+    table; the others are written), 2 (by the caller) for a bad spec or option.
+    """
+    from workbench import sweep
+    from workbench.errors import ParameterError
+
+    if workers is not None and scheduler is not None:
+        raise ParameterError("--workers", workers, "no --workers with --scheduler (the cluster has its own workers)")
+    if workers is not None and workers < 1:
+        raise ParameterError("--workers", workers, "a whole number of local worker processes >= 1")
+    loaded = sweep.load_spec(spec)
+    out_dir = Path(out) if out is not None else Path("results") / "sweeps" / loaded.name
+    table = sweep.run_sweep(loaded, out_dir, workers=workers or 2, scheduler=scheduler, retry_failed=retry_failed, progress=_say)
+    for path in [out_dir / "sweep.parquet", out_dir / "sweep.csv", *sorted(out_dir.glob("sweep-*.png"))]:
+        print(path)
+    failed = int((table["status"] != "ok").sum())
+    if failed:
+        print(f"workbench: {failed} of {len(table)} cases failed (status, error_type, error_message in the table); rerun with --retry-failed to run them again", file=sys.stderr)
+        return 3
+    return 0
+
+
 def _add_bird(command, default: str | None, default_text: str) -> None:
     """BIRD as a positional argument and as --bird, on every command (:func:`_bird`)."""
     what = "a bundled bird name (eagle, raven, sparrow) or the path of a bird file"
@@ -852,6 +877,15 @@ def _parser() -> argparse.ArgumentParser:
     )
     export.add_argument("--out", type=Path, default=None, metavar="FILE", help="the file to write (default: RESULT_DIR/flight.glb or flight.bvh)")
 
+    sweep_help = "run a sweep spec's cases (birds x parameter values, each a synthesis) on Dask; sweep.parquet, sweep.csv and plots"
+    sweep_cmd = commands.add_parser("sweep", help=sweep_help, description=sweep_help)
+    sweep_cmd.add_argument("spec", metavar="SPEC", help="a sweep spec (.toml; see workbench.sweep), or a bundled one's name (e.g. eagle-cruise-x3-wv)")
+    sweep_cmd.add_argument("--scheduler", default=None, metavar="ADDRESS", help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a local cluster)")
+    sweep_cmd.add_argument("--workers", type=int, default=None, metavar="N", help="worker processes of the local cluster, one thread each (default: 2)")
+    sweep_cmd.add_argument("--out", type=Path, default=None, help="output folder (default: results/sweeps/<spec name>); a rerun skips its finished cases")
+    sweep_cmd.add_argument("--retry-failed", action="store_true", help="run the cases recorded as failed again")
+    sweep_cmd.set_defaults(bird=None, bird_option=None, bird_default=None)
+
     figures_help = "render Figures 5, 6 and 8 for one bird to PNG files"
     figures = commands.add_parser("figures", help=figures_help, description=figures_help)
     _add_bird(figures, "eagle", "eagle")
@@ -884,6 +918,8 @@ def main(argv: list[str] | None = None) -> int:
         elif args.command == "compare":
             names = [n.strip() for n in args.optimizers.split(",")] if args.optimizers else None
             written, complete = compare_optimizers(bird, args.path, args.out, beats=args.beats, iterations=args.iterations, seed=args.seed, optimizers=names), True
+        elif args.command == "sweep":
+            return sweep_command(args.spec, args.out, scheduler=args.scheduler, workers=args.workers, retry_failed=args.retry_failed)
         elif args.command == "export":
             written, complete = export_flight(args.result_dir, args.format, args.out, args.rate), True
         elif args.command == "simulate":
