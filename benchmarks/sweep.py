@@ -11,7 +11,7 @@ fresh LocalCluster (one thread per worker process) is started and warmed
 (every worker imports the workbench and builds the eagle's simulator), then
 :func:`workbench.sweep.run_sweep` runs the 16 cases into a fresh folder and
 is timed. It prints the wall time per worker count, the cases' own time
-summed, and the parallel efficiency ``T_1 / (n T_n)`` (issue 15's target:
+summed (wall and CPU), and the parallel efficiency ``T_1 / (n T_n)`` (issue 15's target:
 at least 0.8 on 2 workers), with the load average at the start and end: on
 a shared machine the other jobs take cores too, and the figure says as much
 about them as about the sweep.
@@ -70,6 +70,7 @@ def run(workers: int, spec, folder: Path) -> dict:
         "ok": int((table["status"] == "ok").sum()),
         "wall_s": round(wall, 2),
         "cases_wall_sum_s": round(float(table["wall_time_s"].sum()), 2),
+        "cases_cpu_sum_s": round(float(table["cpu_time_s"].sum()), 2),
         "cluster_start_and_warm_s": round(start_s, 2),
         "load_average_before": [round(v, 2) for v in load_before],
         "load_average_after": [round(v, 2) for v in os.getloadavg()],
@@ -98,7 +99,7 @@ def main(argv=None) -> int:
             if not args.json:
                 r = runs[-1]
                 print(
-                    f"{n} worker(s): {r['cases']} cases ({r['ok']} ok) in {r['wall_s']:.1f} s wall, the cases' own time {r['cases_wall_sum_s']:.1f} s "
+                    f"{n} worker(s): {r['cases']} cases ({r['ok']} ok) in {r['wall_s']:.1f} s wall, the cases' own time {r['cases_wall_sum_s']:.1f} s wall, {r['cases_cpu_sum_s']:.1f} s CPU "
                     f"(cluster start and warm-up {r['cluster_start_and_warm_s']:.1f} s, not counted); load average {r['load_average_before']} -> {r['load_average_after']}",
                     flush=True,
                 )

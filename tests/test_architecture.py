@@ -93,6 +93,6 @@ def test_the_readme_table_gives_every_module_its_layer():
         assert layer[f"workbench.{short}"] == stated, f"README says workbench.{short} is on layer {stated}; its imports put it on {layer[f'workbench.{short}']}"
 
 
-@pytest.mark.parametrize("short", ["state", "model", "results", "optimize", "wind", "files", "comparison"])
+@pytest.mark.parametrize("short", ["state", "model", "results", "optimize", "wind", "files", "comparison", "sweep"])
 def test_the_readme_names_the_new_modules(short):
     assert short in _readme_layers()

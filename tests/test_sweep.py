@@ -342,3 +342,11 @@ def test_the_cli_refuses_a_bad_spec_or_option_in_one_line_before_any_work(tmp_pa
     err = capsys.readouterr().err
     assert named in err and "Traceback" not in err and err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+def test_the_sweep_help_reads_as_plain_text(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["sweep", "--help"])
+    text = capsys.readouterr().out
+    assert "usage: workbench sweep" in text and "--scheduler ADDRESS" in text and "--workers N" in text and "--retry-failed" in text
+    assert not re.search(r"``|:(mod|func|class|meth):|§", text)

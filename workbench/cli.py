@@ -763,7 +763,7 @@ def sweep_command(spec, out=None, *, scheduler=None, workers=None, retry_failed=
     loaded = sweep.load_spec(spec)
     out_dir = Path(out) if out is not None else Path("results") / "sweeps" / loaded.name
     table = sweep.run_sweep(loaded, out_dir, workers=workers or 2, scheduler=scheduler, retry_failed=retry_failed, progress=_say)
-    for path in [out_dir / "sweep.parquet", out_dir / "sweep.csv", *sorted(out_dir.glob("sweep-*.png"))]:
+    for path in table.attrs["files"]:
         print(path)
     failed = int((table["status"] != "ok").sum())
     if failed:

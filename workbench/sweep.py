@@ -121,6 +121,8 @@ MAX_RANGE = 10_000
 MODES = ("auto", "compiled", "interpreted", "numpy")
 #: Dask's retries of a task that raised outside the case's own work (the case's own errors are recorded, not retried).
 RETRIES = 2
+#: How long a client waits for a given scheduler to answer (s).
+SCHEDULER_TIMEOUT_S = 20
 #: The numbers the plots show, one panel each.
 MAIN_NUMBERS = ("cruise_wingbeat_frequency_hz", "max_deviation_m", "final_speed_error_m_per_s", "mean_E")
 #: The summary numbers of a case that become the table's columns, after the parameters.
@@ -137,6 +139,7 @@ LABELS = {
     "total_E": "E summed over the wingbeats",
     "cruise_mechanical_power_w": "cruise joint power (W)",
     "wall_time_s": "wall time of the case (s)",
+    "cpu_time_s": "CPU time of the case (s)",
 }
 _SPEC_KEYS = ("format_version", "name", "description", "bird", "birds", "scenario", "max_beats", "mode", "parameters")
 _RANGE_KEYS = ("start", "stop", "num", "step")
@@ -715,7 +718,7 @@ def run_case(case: Case) -> dict:
     """
     from workbench import synthesis
 
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     record = _identity(case) | {"worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         bird = case_bird(case)
@@ -725,6 +728,7 @@ def run_case(case: Case) -> dict:
     except Exception as error:  # noqa: BLE001 - every failure of the case is recorded with its type and message
         record |= {"status": "failed", "error_type": type(error).__name__, "error_message": str(error), "traceback": traceback.format_exc(limit=8)}
     record["wall_time_s"] = time.perf_counter() - started
+    record["cpu_time_s"] = time.process_time() - cpu_started  # the worker process's: its one thread's case, and Dask's own chatter
     return record
 
 
@@ -813,7 +817,10 @@ def _start_client(scheduler: str | None, workers: int):
     from distributed import Client, LocalCluster
 
     if scheduler:
-        return Client(scheduler), None
+        try:
+            return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S), None
+        except (OSError, TimeoutError, ValueError) as e:
+            raise ParameterError("scheduler", scheduler, f"the address of a running Dask scheduler, e.g. tcp://HOST:8786 (it did not answer: {type(e).__name__}: {e})") from None
     cluster = LocalCluster(
         n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR
     )
@@ -855,7 +862,8 @@ def run_sweep(
     -------
     pandas.DataFrame
         :func:`table`; ``attrs["submitted"]`` is the number of cases sent to
-        Dask by this call (0 when every case was finished before).
+        Dask by this call (0 when every case was finished before),
+        ``attrs["files"]`` the files written (table, CSV, plots).
     """
     from workbench.errors import ParameterError
 
@@ -880,12 +888,11 @@ def run_sweep(
                 if cluster is not None:
                     cluster.close()
     frame = table(case_list, records, spec)
-    write_table(frame, out)
-    if plots:
-        write_plots(frame, spec, out)
+    files = [*write_table(frame, out), *(write_plots(frame, spec, out) if plots else [])]
     failed = int((frame["status"] != "ok").sum())
     say(f"sweep {spec.name}: {len(frame) - failed} of {len(frame)} cases ok" + (f", {failed} failed (see the error columns)" if failed else "") + f"; {out / (_TABLE + '.parquet')}")
     frame.attrs["submitted"] = len(todo)
+    frame.attrs["files"] = [str(f) for f in files]
     return frame
 
 
@@ -931,11 +938,12 @@ def table(case_list, records: dict, spec: SweepSpec | None = None):
         for name in SUMMARY_NUMBERS:
             value = numbers.get(name)
             row[name] = math.nan if value is None else float(value)
-        row["wall_time_s"] = math.nan if record.get("wall_time_s") is None else float(record["wall_time_s"])
+        for name in ("wall_time_s", "cpu_time_s"):
+            row[name] = math.nan if record.get(name) is None else float(record[name])
         row["error_type"] = record.get("error_type")
         row["error_message"] = record.get("error_message")
         rows.append(row)
-    columns = ["case", "bird", "scenario", *parameter_names, "status", "flight_status", *SUMMARY_NUMBERS, "wall_time_s", "error_type", "error_message"]
+    columns = ["case", "bird", "scenario", *parameter_names, "status", "flight_status", *SUMMARY_NUMBERS, "wall_time_s", "cpu_time_s", "error_type", "error_message"]
     return pandas.DataFrame(rows, columns=columns)
 
 
