@@ -744,3 +744,20 @@ def test_symbolic_rotation_angle_squared_has_a_zero_gradient_at_equal_orientatio
     assert np.all(np.isfinite(np.asarray(grad))) and np.allclose(np.asarray(grad), 0.0)
     other = np.array([[0.5, 0.1, -0.2, 0.8]])
     assert float(f(q, other)[0]) == pytest.approx(float(obj.rotation_angle(q[0], other[0])), rel=1e-12)
+
+
+def test_smooth_evaluate_passes_the_previous_facing_on_a_vertical_path():
+    """The smooth E's q* on a vertical path keeps the previous facing too (the exact E's test above, smoothed)."""
+    bird = load_bird("eagle")
+    traj = types.SimpleNamespace(**{**vars(made_up_trajectory()), "wind": None})
+    end = traj.position[-1]
+    path = FlightPath(np.array([end - [0.0, 0.0, 5.0], end + [0.0, 0.0, 5.0]]), np.array([10.0, 10.0]))
+    beat = WingbeatParams(alpha=0.3, duration=0.12)
+    got = {}
+    for forward in ((0.0, 1.0, 0.0), (1.0, 0.0, 0.0)):
+        facing = np.array(forward)
+        smooth = obj.evaluate(traj, path, bird.weights, 1.0, [beat], [0.0], previous_forward=facing, smoothing=obj.Smoothing(1e4))
+        exact = obj.evaluate(traj, path, bird.weights, 1.0, [beat], [0.0], previous_forward=facing)
+        assert obj.rotation_angle(smooth.desired_orientation, exact.desired_orientation) < 1e-3
+        got[forward] = smooth.desired_orientation
+    assert obj.rotation_angle(*got.values()) > 0.5  # the facing kept differs
