@@ -25,6 +25,13 @@ dependencies:
   - ipykernel>=6
   - otter-grader>=7,<8
   - pandas>=2             # lesson 10's table of flights
+  - trame-pyvista>=0.3.6,<0.4   # viz.interactive: pyvista's trame backend (lessons 05, 07)
+  - trame>=3.9,<5
+  - trame-vtk>=2.11.16,<3
+  - trame-vuetify>=3.2.5,<4
+  - anywidget>=0.9
+  - nest-asyncio2>=1.7
+  - jupyter-server-proxy>=4.1   # the view through JupyterLab's address
   # test
   - pytest>=8
   - pinocchio>=3

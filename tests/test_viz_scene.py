@@ -305,6 +305,7 @@ def test_a_configuration_alone_draws_unloaded_feathers(sims):
 def test_the_interactive_backend_is_trame_exactly_when_it_imports():
     try:
         import trame  # noqa: F401
+        import trame_pyvista  # noqa: F401 -- pyvista's trame backend since 0.48
         import trame_vtk  # noqa: F401
         import trame_vuetify  # noqa: F401
 
@@ -312,3 +313,66 @@ def test_the_interactive_backend_is_trame_exactly_when_it_imports():
     except ImportError:
         expected = "static"
     assert scene.interactive_backend() == expected
+
+
+#: Run in a child process: trame made unimportable by a meta-path finder (as if not installed), not in fast mode.
+_WITHOUT_TRAME = """
+import sys
+class NoTrame:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0].startswith("trame"):
+            raise ModuleNotFoundError(f"No module named {name!r} (hidden by the test)", name=name)
+        return None
+sys.meta_path.insert(0, NoTrame())
+from workbench.skeleton import neutral_state
+from workbench.viz import scene
+print("backend", scene.interactive_backend())
+image = scene.interactive("eagle", neutral_state("eagle").q, window_size=(320, 240))
+image.save(sys.argv[1])
+print("returned", type(image).__name__, image.size)
+"""
+
+
+def test_interactive_without_trame_returns_the_static_image_and_says_why(can_render, tmp_path):
+    png = tmp_path / "static.png"
+    env = {key: value for key, value in os.environ.items() if key != "WORKBENCH_FAST"}
+    result = subprocess.run([sys.executable, "-c", _WITHOUT_TRAME, str(png)], capture_output=True, text=True, timeout=300, env=env)
+    assert result.returncode == 0, result.stderr[-2000:]
+    lines = result.stdout.splitlines()
+    assert "backend static" in lines
+    why = [line for line in lines if line.startswith("static image: ")]
+    assert why and why[0].startswith("static image: trame is not installed (no trame, trame_vtk, trame_vuetify"), lines
+    assert "pip install -e '.[lessons]'" in why[0]
+    assert "returned Image (320, 240)" in lines
+    bird, _ = bird_pixels(png)
+    assert bird.mean() > 0.02, "the static image shows no bird"
+
+
+def test_interactive_in_fast_mode_and_outside_a_kernel_says_why(can_render, monkeypatch, capsys):
+    q = neutral_state("eagle").q
+    monkeypatch.setenv("WORKBENCH_FAST", "1")
+    image = scene.interactive("eagle", q, window_size=(320, 240))
+    assert isinstance(image, Image.Image) and image.size == (320, 240)
+    assert capsys.readouterr().out == "static image: fast mode (WORKBENCH_FAST=1)\n"
+    assert image.info["workbench_static_reason"] == "fast mode (WORKBENCH_FAST=1)"
+    monkeypatch.setenv("WORKBENCH_FAST", "0")
+    monkeypatch.setattr(scene, "_missing_trame_modules", lambda: [])  # trame present, but this is no kernel
+    image = scene.interactive("eagle", q, window_size=(320, 240))
+    assert capsys.readouterr().out.startswith("static image: not in a Jupyter kernel")
+    with pytest.raises(ParameterError, match="not in a Jupyter kernel"):
+        scene.interactive("eagle", q, backend="trame")
+    scene.interactive("eagle", q, backend="static", window_size=(320, 240))
+    assert capsys.readouterr().out == 'static image: backend="static" was asked for\n'
+
+
+def test_the_trame_view_goes_through_jupyterlab_when_the_proxy_is_installed(monkeypatch):
+    import importlib.util
+
+    for name in ("PYVISTA_TRAME_JUPYTER_MODE", "PYVISTA_TRAME_SERVER_PROXY_PREFIX"):
+        monkeypatch.delenv(name, raising=False)
+    proxy = importlib.util.find_spec("jupyter_server_proxy") is not None
+    options = scene._trame_options()
+    assert options["collapse_menu"] is True
+    assert options.get("server_proxy_enabled", False) is proxy
+    monkeypatch.setenv("PYVISTA_TRAME_JUPYTER_MODE", "native")  # pyvista's own switch: left to it
+    assert "server_proxy_enabled" not in scene._trame_options()

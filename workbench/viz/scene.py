@@ -7,7 +7,7 @@ One call per picture, as in a lesson cell::
     viz.render_bird(sim, sim.initial_state(), "raven.png")          # a still (PNG)
     traj = sim.simulate(sim.bird.default_wingbeat())
     viz.animate_flight(sim, traj, "raven.mp4", slowdown=4)           # MP4 or GIF by suffix
-    viz.interactive(sim, traj.states[-1])                            # JupyterLab: trame if available
+    viz.interactive(sim, traj.states[-1])                            # JupyterLab: rotatable with trame, else a PNG saying why
 
 What is drawn
 -------------
@@ -787,40 +787,131 @@ def _path_headings(path, initial) -> _numpy.ndarray:
 # --- JupyterLab ---------------------------------------------------------------------------------
 
 
+#: The modules pyvista's trame backend needs; ``trame_pyvista`` holds the backend itself since pyvista 0.48.
+_TRAME_MODULES = ("trame", "trame_vtk", "trame_vuetify", "trame_pyvista")
+
+#: How to install them (the ``lessons`` extra, README "Seeing the bird").
+_TRAME_INSTALL_HINT = "pip install -e '.[lessons]'"
+
+
+def _missing_trame_modules() -> list[str]:
+    """The modules of :data:`_TRAME_MODULES` that cannot be imported (``trame_pyvista`` only with pyvista >= 0.48)."""
+    import importlib
+    import importlib.metadata
+
+    needed = list(_TRAME_MODULES)
+    try:
+        major, minor = (int(part) for part in importlib.metadata.version("pyvista").split(".")[:2])
+        if (major, minor) < (0, 48):
+            needed.remove("trame_pyvista")  # older pyvista carries its trame backend itself
+    except (importlib.metadata.PackageNotFoundError, ValueError):
+        pass
+    missing = []
+    for name in needed:
+        try:
+            importlib.import_module(name)
+        except ImportError:
+            missing.append(name)
+    return missing
+
+
 def interactive_backend() -> str:
     """``"trame"`` when pyvista's trame backend can be imported (an interactive view in JupyterLab), else ``"static"`` (a PNG)."""
-    try:
-        import trame  # noqa: F401
-        import trame_vtk  # noqa: F401
-        import trame_vuetify  # noqa: F401
-    except ImportError:
-        return "static"
-    return "trame"
+    return "static" if _missing_trame_modules() else "trame"
+
+
+def _in_kernel() -> bool:
+    """True inside a Jupyter kernel (where pyvista shows a plotter as a notebook widget)."""
+    import scooby
+
+    return bool(scooby.in_ipykernel())
+
+
+def _static_reason(backend: str | None) -> tuple[str, str | None]:
+    """``(backend, why)``: the backend :func:`interactive` uses and, for a static image, why in a few words."""
+    if backend == "static":
+        return "static", 'backend="static" was asked for'
+    if backend is None:
+        from workbench.viz.apps import fast_mode
+
+        if fast_mode():
+            return "static", "fast mode (WORKBENCH_FAST=1)"
+    missing = _missing_trame_modules()
+    if missing:
+        return "static", f"trame is not installed (no {', '.join(missing)}; {_TRAME_INSTALL_HINT})"
+    if not _in_kernel():
+        return "static", "not in a Jupyter kernel (the rotatable view is a notebook widget)"
+    return "trame", None
+
+
+def _trame_options() -> dict:
+    """Where the trame view's iframe loads from (README, "Seeing the bird").
+
+    The kernel starts a trame server on 127.0.0.1 and a free port, which
+    serves the viewer's client (vue, vuetify, vtk.js: files of the trame
+    wheels, nothing from the network). With jupyter-server-proxy installed
+    (the ``lessons`` extra) the iframe goes through JupyterLab's own address
+    (``/proxy/<port>/``, behind its token), so the view works wherever
+    JupyterLab itself is reached, through an SSH tunnel too; without it the
+    iframe asks ``localhost:<port>`` directly, which works when the browser
+    runs on the kernel's machine. ``PYVISTA_TRAME_SERVER_PROXY_PREFIX`` (a
+    JupyterLab started with another ``base_url``), ``JUPYTERHUB_SERVICE_PREFIX``
+    and ``PYVISTA_TRAME_JUPYTER_MODE`` (``native`` = direct) are pyvista's own
+    switches and are left to it.
+    """
+    import importlib.util
+
+    options = {"collapse_menu": True}  # the toolbar folded into one button: the bird's label stays visible
+    theme = _pv().global_theme.trame
+    chosen = "PYVISTA_TRAME_JUPYTER_MODE" in os.environ or "PYVISTA_TRAME_SERVER_PROXY_PREFIX" in os.environ
+    if not chosen and not theme.server_proxy_enabled and importlib.util.find_spec("jupyter_server_proxy") is not None:
+        options["server_proxy_enabled"] = True
+    return options
 
 
 def interactive(bird, state, *, backend: str | None = None, **options):
-    """Show the bird at one state in a notebook: rotatable with trame, a static image otherwise (DESIGN.md, 3D).
+    """Show the bird at one state in a notebook: rotatable with trame, a static image otherwise.
+
+    The rotatable view is pyvista's trame backend (``jupyter_backend="trame"``)
+    rendered in the kernel, off-screen through EGL (VTK remote rendering: the
+    browser shows the images the kernel renders as the mouse turns the
+    camera); the view's menu switches to rendering in the browser with
+    vtk.js. When it cannot be shown, a static image is returned instead, and
+    a line printed says why: fast mode (``WORKBENCH_FAST=1``, the tests'
+    quick run), trame not installed, or not in a Jupyter kernel.
 
     Parameters
     ----------
     bird, state, **options
-        As for :func:`bird_scene`.
+        As for :func:`bird_scene` (``window_size`` defaults to 800 × 600 here).
     backend : {"trame", "static"}, optional
-        Default :func:`interactive_backend`; "static" in the tests' quick mode
-        (:func:`workbench.viz.apps.fast_mode`, ``WORKBENCH_FAST=1``).
+        Default "trame" where it can be shown (see above), else "static".
+        "trame" asks for the view even in fast mode (an error where trame is
+        missing or outside a kernel); "static" for the image.
 
     Returns
     -------
-    What ``pyvista.Plotter.show`` returns for the backend (the widget in a notebook).
+    The trame widget (shown as the cell's output), or a PIL image of the scene.
     """
-    if backend is None:
-        from workbench.viz.apps import fast_mode
-
-        backend = "static" if fast_mode() else interactive_backend()
-    if backend not in ("trame", "static"):
+    if backend not in (None, "trame", "static"):
         raise ParameterError("backend", backend, '"trame" or "static"')
-    plotter = bird_scene(bird, state, off_screen=backend == "static", **options)
-    return plotter.show(jupyter_backend=backend, return_viewer=backend == "trame")
+    options.setdefault("window_size", (800, 600))
+    chosen, why = _static_reason(backend)
+    if backend == "trame" and chosen == "static":
+        raise ParameterError("backend", backend, f"a backend that can be shown here: {why}")
+    if chosen == "static":
+        from PIL import Image
+
+        plotter = bird_scene(bird, state, off_screen=True, **options)
+        try:
+            image = Image.fromarray(plotter.screenshot(return_img=True))
+        finally:
+            plotter.close()
+        print(f"static image: {why}")
+        image.info["workbench_static_reason"] = why
+        return image
+    plotter = bird_scene(bird, state, off_screen=False, **options)
+    return plotter.show(jupyter_backend="trame", return_viewer=True, jupyter_kwargs=_trame_options())
 
 
 def show_animation(path, width: int = 720):
