@@ -883,7 +883,8 @@ def interactive(bird, state, *, backend: str | None = None, **options):
     Parameters
     ----------
     bird, state, **options
-        As for :func:`bird_scene` (``window_size`` defaults to 800 × 600 here).
+        As for :func:`bird_scene`; in JupyterLab the view is as wide as
+        ``window_size`` at most, narrower in a narrow notebook.
     backend : {"trame", "static"}, optional
         Default "trame" where it can be shown (see above), else "static".
         "trame" asks for the view even in fast mode (an error where trame is
@@ -895,7 +896,6 @@ def interactive(bird, state, *, backend: str | None = None, **options):
     """
     if backend not in (None, "trame", "static"):
         raise ParameterError("backend", backend, '"trame" or "static"')
-    options.setdefault("window_size", (800, 600))
     chosen, why = _static_reason(backend)
     if backend == "trame" and chosen == "static":
         raise ParameterError("backend", backend, f"a backend that can be shown here: {why}")
