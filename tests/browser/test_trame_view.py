@@ -8,13 +8,16 @@ still). The view must come through JupyterLab's own address
 (jupyter-server-proxy, ``/proxy/<port>/``: README, "Seeing the bird"), or,
 with ``PYVISTA_TRAME_JUPYTER_MODE=native``, straight from the kernel's port; render
 the bird, stay the same while nobody touches it, and change when the mouse
-drags across it. The same cells in fast mode show the still and say why.
+drags across it; neither the page nor the kernel may reach for an address
+beyond this machine (the kernel's look-ups are watched by an audit hook from
+the notebook's first cell). The same cells in fast mode show the still and say why.
 Screenshots: ``ci-artifacts/screenshots/trame-05-*.png`` (before, untouched, after the drag, the page).
 """
 
 from __future__ import annotations
 
 import io
+import re
 import time
 
 import nbformat
@@ -49,13 +52,40 @@ ROUTES = {
 }
 
 
+#: The kernel notes every address it looks up or connects to beyond this machine (an audit hook, from the first cell on)...
+WATCH = """
+import sys
+
+outside = []  # (event, host) beyond this machine
+
+
+def _watch(event, args):
+    if event == "socket.getaddrinfo":
+        host = args[0]
+    elif event == "socket.connect" and isinstance(args[1], tuple):
+        host = args[1][0]
+    else:
+        return
+    host = host.decode() if isinstance(host, bytes) else str(host)
+    if host not in ("127.0.0.1", "localhost", "::1", "0.0.0.0", "None"):
+        outside.append((event, host))
+
+
+sys.addaudithook(_watch)
+"""
+#: ... and the last cell says which: run again after the drag, when the view's server has long been up.
+CHECK = 'print("beyond this machine:", sorted(set(outside)) or "nothing")'
+#: The notebook's cells: the switch and the watch, the lesson's set-up, the lesson's view, the check.
+VIEW_CELL, CHECK_CELL = 2, 3
+
+
 def _write_notebook(name: str, fast: bool, route: str = "proxy") -> tuple[str, int]:
     setup, view = _lesson_cells()
     switch = 'import os\n\nos.environ["WORKBENCH_FAST"] = "1"' if fast else 'import os\n\nos.environ["WORKBENCH_FAST"] = "0"  # the view itself, not the quick mode'
     if route == "direct":
         switch += '\nos.environ["PYVISTA_TRAME_JUPYTER_MODE"] = "native"'
     nb = nbformat.v4.new_notebook(
-        cells=[nbformat.v4.new_code_cell(switch), nbformat.v4.new_code_cell(setup), nbformat.v4.new_code_cell(view)],
+        cells=[nbformat.v4.new_code_cell(s) for s in (switch + "\n" + WATCH, setup, view, CHECK)],
         metadata={"kernelspec": {"name": "python3", "display_name": "Python 3", "language": "python"}},
     )
     path = ARTIFACTS / "browser-trame" / name  # ci-artifacts/ is git-ignored
@@ -103,8 +133,36 @@ def _server_image(frame) -> str | None:
     )
 
 
+def _run_check_cell_again(page, index: int) -> str:
+    """Run the notebook's cell ``index`` again (select it, *Run ▸ Run Selected Cell and Advance* (runmenu:run)) and return its printed line.
+
+    Through the menu, not Shift+Enter: after the drag the keyboard may still belong to the view's iframe.
+    """
+    cell = page.locator(f"{ui.NOTEBOOK} .jp-Cell").nth(index)
+    before = cell.locator(".jp-InputPrompt").inner_text().strip()
+    cell.locator(".jp-InputPrompt").click()
+    page.locator(".lm-MenuBar-item", has_text=re.compile(r"^\s*Run\s*$")).click()
+    page.locator(".lm-Menu-item[data-command='runmenu:run']").click()
+    page.wait_for_function(
+        "([cell, before]) => { const p = cell.querySelector('.jp-InputPrompt').textContent.trim(); return /^\\[\\d+\\]/.test(p) && p !== before; }",
+        arg=[cell.element_handle(), before],
+        timeout=30_000,
+    )
+    return cell.locator(".jp-OutputArea").inner_text().strip()
+
+
+def _outside(url: str) -> bool:
+    """A request to an address beyond this machine (not loopback, not a blob:/data: URL)."""
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(url)
+    return parts.scheme in ("http", "https", "ws", "wss") and parts.hostname not in ("127.0.0.1", "localhost", "::1")
+
+
 @pytest.fixture
 def lab_page(page, jupyter_lab):
+    page.outside_requests = []
+    page.on("request", lambda r: _outside(r.url) and page.outside_requests.append(r.url))
     yield page
     jupyter_lab.shutdown_kernels()  # the kernel holds a trame server and an EGL context: free them
 
@@ -157,6 +215,9 @@ def test_lesson_05_bird_turns_under_the_mouse(route, lab_page, jupyter_lab):
         page.screenshot(path=SCREENSHOTS / f"{name}-page.png")
 
         assert _server_image(frame) not in (None, served), "the turned bird must come as a new image rendered by the kernel"
+        assert not page.outside_requests, f"the page asked for addresses beyond this machine: {page.outside_requests[:5]}"
+        kernel_outside = _run_check_cell_again(page, CHECK_CELL)
+        assert kernel_outside == "beyond this machine: nothing", f"the kernel looked beyond this machine: {kernel_outside}"
         changed = _changed_fraction(_pixels(still), _pixels(dragged))
         assert changed > 0.03, f"the drag did not turn the bird: {changed:.1%} of the view's pixels changed{ui.console_note(page)}"
         assert _bird_fraction(_pixels(dragged)) > MIN_BIRD, "after the drag the bird is out of the view"
@@ -172,7 +233,7 @@ def test_lesson_05_view_in_fast_mode_is_a_still_that_says_why(lab_page, jupyter_
         ui.wait_for_run_to_finish(page, list(range(n_cells)))
         errors = ui.cell_errors(page)
         assert not errors, f"the lesson's cells show an error:\n{ui.format_errors(errors)}"
-        cell = page.locator(f"{ui.NOTEBOOK} .jp-Cell").nth(n_cells - 1)
+        cell = page.locator(f"{ui.NOTEBOOK} .jp-Cell").nth(VIEW_CELL)
         text = cell.locator(".jp-OutputArea").inner_text()
         assert "static image: fast mode (WORKBENCH_FAST=1)" in text, text
         image = cell.locator(".jp-OutputArea img")

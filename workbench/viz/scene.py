@@ -42,6 +42,7 @@ tail then at its most closed and the feathers unloaded.
 
 from __future__ import annotations
 
+import contextlib
 import math
 import os
 import re
@@ -911,7 +912,35 @@ def interactive(bird, state, *, backend: str | None = None, **options):
         image.info["workbench_static_reason"] = why
         return image
     plotter = bird_scene(bird, state, off_screen=False, **options)
-    return plotter.show(jupyter_backend="trame", return_viewer=True, jupyter_kwargs=_trame_options())
+    with _no_vtk_wasm_download():
+        return plotter.show(jupyter_backend="trame", return_viewer=True, jupyter_kwargs=_trame_options())
+
+
+@contextlib.contextmanager
+def _no_vtk_wasm_download():
+    """While the kernel's trame server starts: keep trame-vtklocal out of it, so that nothing is downloaded.
+
+    trame-pyvista's ``launch_server`` sets up trame-vtklocal whenever it can
+    be imported (a dependency of trame-pyvista), and trame-vtklocal then
+    downloads VTK's WebAssembly build from gitlab.kitware.com for its "wasm"
+    view, which the view here does not use: offline, that fails in the
+    background and prints a traceback into some later cell. A ``None`` in
+    ``sys.modules`` makes that import fail as if the package were missing,
+    which ``launch_server`` skips; the entry is removed again once the server
+    runs (it starts once per kernel), so the package stays importable for
+    anyone who wants it. Where it was imported before, it is left alone.
+    """
+    import sys
+
+    name = "trame.widgets.vtklocal"
+    hidden = name not in sys.modules
+    if hidden:
+        sys.modules[name] = None
+    try:
+        yield
+    finally:
+        if hidden and name in sys.modules and sys.modules[name] is None:
+            del sys.modules[name]
 
 
 def show_animation(path, width: int = 720):
