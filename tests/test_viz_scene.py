@@ -376,3 +376,19 @@ def test_the_trame_view_goes_through_jupyterlab_when_the_proxy_is_installed(monk
     assert options.get("server_proxy_enabled", False) is proxy
     monkeypatch.setenv("PYVISTA_TRAME_JUPYTER_MODE", "native")  # pyvista's own switch: left to it
     assert "server_proxy_enabled" not in scene._trame_options()
+
+
+def test_the_trame_server_starts_without_trame_vtklocal_and_leaves_it_importable():
+    """trame-vtklocal would download VTK's WebAssembly build when the kernel's trame server starts: kept out of it, not uninstalled."""
+    pytest.importorskip("trame_vtklocal")
+    import importlib
+    import sys
+
+    name = "trame.widgets.vtklocal"
+    if name in sys.modules:
+        pytest.skip(f"{name} was imported earlier in this process: interactive leaves it alone then")
+    with scene._no_vtk_wasm_download():
+        with pytest.raises(ImportError):
+            importlib.import_module(name)  # as trame-pyvista's launch_server imports it: skipped on ImportError
+    assert name not in sys.modules
+    assert importlib.import_module(name).__name__ == name
