@@ -40,7 +40,7 @@ dependencies:
   - nbclient>=0.10
   - playwright-python>=1.45
   - voila>=0.5,<0.6
-  # sweep (workbench sweep; also in the test extra)
+  # sweep (workbench sweep, lesson 12; also in the test and lessons extras)
   - dask>=2024.4
   - distributed>=2024.4
   - pyarrow>=14
