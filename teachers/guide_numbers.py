@@ -352,8 +352,70 @@ def lesson_11():
         print(f"{label}: trunk pitch {pitch.min():+.1f}° to {pitch.max():+.1f}°, vertical velocity {vz.min():+.2f} to {vz.max():+.2f} m/s")
 
 
+def lesson_12():
+    import json
+
+    from workbench.polar import tethered_forces
+    from workbench.viz.sweep import load_sweep
+
+    folder = LESSONS / "data" / "sweeps" / "eagle-cruise-x3-wv-seeds"
+    t = load_sweep(folder)
+    made = t.attrs.get("made", {})
+    print(f"shipped sweep: {len(t)} cases, {int((t['status'] == 'ok').sum())} ok, made {made.get('date')} at {made.get('commit')} "
+          f"on {made.get('workers')} worker(s) in {made.get('wall_time_s')} s; median case {t['wall_time_s'].median():.1f} s")
+    f = "cruise_wingbeat_frequency_hz"
+    for w_v, g in t.groupby("w_v"):
+        print(f"w_v {w_v:g}: frequency mean {g[f].mean():.2f} Hz (min {g[f].min():.2f}, max {g[f].max():.2f}); joint power mean "
+              f"{g['cruise_mechanical_power_w'].mean():.0f} W (min {g['cruise_mechanical_power_w'].min():.0f}, max {g['cruise_mechanical_power_w'].max():.0f}); "
+              f"final speed error mean {g['final_speed_error_m_per_s'].mean():.2f} m/s; mean E {g['mean_E'].mean():.2f}; largest deviation {g['max_deviation_m'].max():.3f} m")
+    for x3, g in t.groupby("lift.x3_deg"):
+        print(f"x3 {x3:g} deg: frequency mean {g[f].mean():.2f} Hz, joint power mean {g['cruise_mechanical_power_w'].mean():.0f} W")
+    per_setting = t.groupby(["lift.x3_deg", "w_v"])[f]
+    spread = per_setting.max() - per_setting.min()
+    sd = float(np.sqrt((per_setting.std() ** 2).mean()))
+    print(f"spread of the frequency over the 3 seeds of a setting: median {spread.median():.2f} Hz, largest {spread.max():.2f} Hz "
+          f"(x3 {spread.idxmax()[0]:g}, w_v {spread.idxmax()[1]:g}); pooled standard deviation {sd:.2f} Hz")
+    fastest = t.nlargest(2, f)
+    rest = t.drop(fastest.index)
+    print("the two fastest cases: " + "; ".join(f"x3 {r['lift.x3_deg']:g} w_v {r['w_v']:g} seed {r['seed']}: {r[f]:.2f} Hz" for _, r in fastest.iterrows())
+          + f"; every other case {rest[f].min():.2f}-{rest[f].max():.2f} Hz; at w_v 1 without them {rest[rest['w_v'] == 1][f].min():.2f}-{rest[rest['w_v'] == 1][f].max():.2f} Hz")
+    records = {p.stem: json.loads(p.read_text()) for p in (folder / "cases").glob("*.json")}
+    at_bound, terms = [], {}
+    for row in t.to_dict("records"):
+        summary = records[row["case"]]["summary"]
+        beat = summary["per_beat"][0]
+        lo, hi = beat["duration_bounds_s"]
+        if summary["cruise_beats_at_a_duration_bound"]:
+            at_bound.append(f"x3 {row['lift.x3_deg']:g} w_v {row['w_v']:g} seed {row['seed']}: {1 / beat['duration_s']:.2f} Hz")
+        weights = summary["weights"]
+        for term in ("E_p", "E_v", "E_r", "E_w", "E_u", "E_f"):
+            terms.setdefault(row["w_v"], {}).setdefault(term, []).append(weights["w" + term[1:]] * beat[term])
+    print(f"beat duration bounds {lo:.3f}-{hi:.3f} s: frequencies {1 / hi:.2f}-{1 / lo:.2f} Hz; cases at a bound: {at_bound}")
+    for w_v, by_term in terms.items():
+        print(f"w_v {w_v:g}: mean weighted terms " + ", ".join(f"{k} {np.mean(v):.3f}" for k, v in by_term.items()))
+    beat = tethered_forces("eagle")
+    eagle_lift = load_bird_lift()
+    for x3 in (10.0, 12.5, 15.0, 20.0):
+        print(f"default beat tethered at cruise speed, x3 {x3:g} deg: lift/weight {beat.with_curves(lift=eagle_lift.with_point(3, angle_deg=x3)).lift_to_weight:.2f}")
+    steady = t[t["w_v"] > 1].groupby(["lift.x3_deg", "w_v"])[f].std()
+    sd_steady = float(np.sqrt((steady**2).mean()))
+    for label, sigma in ((f"all settings, sd {sd:.2f} Hz", sd), (f"w_v 10 and 100 only, sd {sd_steady:.2f} Hz", sd_steady)):
+        for effect in (0.1, 0.2):
+            n = math.ceil(2 * (1.96 + 0.84) ** 2 * sigma**2 / effect**2)  # two means apart by `effect`, 5 % significance, 80 % power
+            cases = 4 * 3 * n
+            hours = cases * t["wall_time_s"].median() / 3600
+            print(f"to tell two settings' mean frequencies {effect} Hz apart ({label}; 5 % level, 80 % power): {n} seeds per setting, "
+                  f"{cases} cases for this grid: {hours:.1f} h on one core, {hours / 2:.1f} h on two, {60 * hours / 32:.0f} min on 32 workers")
+
+
+def load_bird_lift():
+    from workbench.birds import load_bird
+
+    return load_bird("eagle").lift
+
+
 SECTIONS = {f"L{n:02d}": f for n, f in enumerate(
-    (lesson_01, lesson_02, lesson_03, lesson_04, lesson_05, lesson_06, lesson_07, lesson_08, lesson_09, lesson_10, lesson_11), start=1)}
+    (lesson_01, lesson_02, lesson_03, lesson_04, lesson_05, lesson_06, lesson_07, lesson_08, lesson_09, lesson_10, lesson_11, lesson_12), start=1)}
 
 
 def main(argv):

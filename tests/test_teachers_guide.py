@@ -71,9 +71,9 @@ ALL_QUESTIONS = [q for path in LESSON_FILES for q in think_questions(path)]
 
 
 def test_the_lessons_ask_about_as_many_questions_as_issue_14_counted():
-    """The parser finds the questions (issue 14 counted about 35; the lessons ask 43 today)."""
+    """The parser finds the questions (issue 14 counted about 35; the lessons ask 46 today)."""
     per_lesson = {path.name[:2]: len(think_questions(path)) for path in LESSON_FILES}
-    assert len(LESSON_FILES) == 11 and all(per_lesson.values()), per_lesson
+    assert len(LESSON_FILES) == 12 and all(per_lesson.values()), per_lesson
     assert len(ALL_QUESTIONS) >= 35, per_lesson
 
 

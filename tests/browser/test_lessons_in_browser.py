@@ -34,7 +34,9 @@ LATENCY_TARGET_S = 0.3
 #: Lesson 07's slider re-simulates one wingbeat (issue 4: within 0.5 s on the fast path).
 #: Lesson 11's first slider picks the sharpness of slices computed when its cell ran
 #: (viz.optimize.explore_slices): a blitted redraw of five artists, no simulation, so the target holds.
-LATENCY_BUDGETS_S = {"07": 0.5, "11": LATENCY_TARGET_S}  # lessons not listed: LATENCY_TARGET_S
+#: Lesson 12's first slider rings one case of the shipped sweep's table (viz.sweep.explore_sweep): the ring
+#: and a label are blitted over the kept plot, no simulation, so the target holds too.
+LATENCY_BUDGETS_S = {"07": 0.5, "11": LATENCY_TARGET_S, "12": LATENCY_TARGET_S}  # lessons not listed: LATENCY_TARGET_S
 PRESSES = 5
 
 
