@@ -149,7 +149,7 @@ def explore_sweep(frame, x=None, y="cruise_wingbeat_frequency_hz", hue=None, fig
     controls = {
         "x": widgets.Dropdown(options=columns["x"], value=x, description="x", layout=layout, style=style),
         "y": widgets.Dropdown(options=columns["y"], value=y, description="y", layout=layout, style=style),
-        "hue": widgets.Dropdown(options=[NO_HUE, *columns["hue"]], value=hue, description="colour", layout=layout, style=style),
+        "hue": widgets.Dropdown(options=[NO_HUE, *columns["hue"]], value=hue, description="colour", layout=layout, style={"description_width": "56px"}),
         "case": widgets.IntSlider(value=0, min=0, max=len(frame) - 1, step=1, description="case", continuous_update=True,
                                   layout={"width": "480px"}, style={"description_width": "40px"}),
     }
