@@ -162,3 +162,15 @@ def test_a_checkpoint_resumes_only_on_the_kernel_it_was_written_with(cache, tmp_
         synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=build("eagle", mode="compiled", cache_dir=cache))
     again = synthesis.synthesize("eagle", "eagle-cruise", iterations=2, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=traced)
     assert again.beats
+
+
+def test_the_c_kernel_is_built_once_per_cache_folder(tmp_path):
+    """One kernel per cache folder, reused: a second folder gets (and holds) its own compiled library."""
+    fm = build_feathers("sparrow", build_skeleton("sparrow"))
+    first, second = tmp_path / "a", tmp_path / "b"
+    kernel_a = fm.c_kernel_function(first)
+    assert fm.c_kernel_function(first) is kernel_a  # cached
+    assert not second.exists() or not any(second.iterdir())
+    kernel_b = fm.c_kernel_function(second)
+    assert kernel_b is not kernel_a
+    assert any(second.rglob("*.so")), "the second folder holds its own compiled kernel"

@@ -14,6 +14,7 @@ import time
 import tomllib
 from pathlib import Path
 
+import numpy
 import pytest
 
 from workbench import cli, sweep
@@ -350,3 +351,18 @@ def test_the_sweep_help_reads_as_plain_text(capsys):
     text = capsys.readouterr().out
     assert "usage: workbench sweep" in text and "--scheduler ADDRESS" in text and "--workers N" in text and "--retry-failed" in text
     assert not re.search(r"``|:(mod|func|class|meth):|§", text)
+
+
+def test_write_plots_makes_its_folder(tmp_path):
+    """write_plots called on its own: the output folder is made, one PNG per varied parameter."""
+    import pandas
+
+    spec = sweep.load_spec("eagle-cruise-x3-wv")
+    rows = [dict(case=str(i), status="ok", scenario="eagle-cruise", **dict(c.parameters)) for i, c in enumerate(sweep.cases(spec))]
+    frame = pandas.DataFrame(rows)
+    for k, name in enumerate(sweep.MAIN_NUMBERS):
+        frame[name] = numpy.arange(len(frame), dtype=float) + k
+    out = tmp_path / "not" / "there"
+    written = sweep.write_plots(frame, spec, out)
+    assert sorted(p.name for p in written) == sorted(f"sweep-{x.replace('.', '-')}.png" for x in spec.varied)
+    assert all(p.is_file() and p.stat().st_size > 10_000 for p in written)

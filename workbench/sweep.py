@@ -1024,6 +1024,7 @@ def write_plots(frame, spec: SweepSpec, out) -> list[Path]:
     from matplotlib.figure import Figure
 
     varied = spec.varied
+    Path(out).mkdir(parents=True, exist_ok=True)
     written = []
     for x in varied:
         others = sorted((o for o in varied if o != x), key=lambda o: len(spec.values(o)))
