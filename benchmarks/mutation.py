@@ -47,7 +47,9 @@ TESTS_BY_MODULE = {
     "aero": ["tests/test_aero.py", "tests/test_physics_refs.py"],
     "wingbeat": ["tests/test_wingbeat.py"],
     "objective": ["tests/test_objective.py", "tests/test_physics_refs.py"],
-    "feathers": ["tests/test_feathers.py", "tests/test_physics_refs.py"],
+    # test_feather_kernel compiles C (~20 s a run), but it is the only test of the C kernel's builder
+    # (FeatherModel._build_c_casadi, _kernel_plan, c_kernel_function): without it their mutants have no test.
+    "feathers": ["tests/test_feathers.py", "tests/test_physics_refs.py", "tests/test_feather_kernel.py"],
     "dynamics": ["tests/test_dynamics.py"],
     "spatial": ["tests/test_spatial.py", "tests/test_dynamics.py", "tests/test_skeleton.py"],
     "skeleton": ["tests/test_skeleton.py"],
