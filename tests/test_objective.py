@@ -159,27 +159,32 @@ def eagle_rollout():
     return bird, beat, traj, path
 
 
+def _window(traj, k0):
+    """The judged window of a trajectory from sample ``k0``: times, position, velocity, quaternion, ω, steps, length."""
+    t = np.asarray(traj.times)[k0:]
+    return t, traj.position[k0:], traj.velocity[k0:], traj.quaternion[k0:], traj.angular_velocity[k0:], np.diff(t), t[-1] - t[0]
+
+
+def hand_angle(a, b):
+    """The rotation angle between two orientations, written out: 2 acos |<a, b>| of the unit quaternions."""
+    a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
+    return 2.0 * math.acos(min(1.0, abs(float(a @ b))))
+
+
 def hand_evaluation(traj, path, weights, mass, beat, k0=0, wind_end=(0.0, 0.0, 0.0)):
     """Every §5.1 term of one window, written out with numpy here (none of workbench.objective's functions).
 
     ``beat`` starts at t = 0 and is the only one in force; the window starts at sample ``k0``.
     """
-    t = np.asarray(traj.times)[k0:]
-    pos, vel = traj.position[k0:], traj.velocity[k0:]
-    quat, omega = traj.quaternion[k0:], traj.angular_velocity[k0:]
-    dt, span = np.diff(t), t[-1] - t[0]
+    t, pos, vel, quat, omega, dt, span = _window(traj, k0)
     s1 = path.closest(pos[-1])
     speeds = np.linalg.norm(vel, axis=1)
     q_star = desired_orientation(path, s1, speeds[0], speeds[-1], span, wind=np.asarray(wind_end))
 
-    def angle(a, b):  # rotation angle between unit quaternions: 2 acos |<a, b>|
-        a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-        return 2.0 * math.acos(min(1.0, abs(float(a @ b))))
-
     E_p = float(np.sum((pos[-1] - path.point(s1)) ** 2))
     E_v = float(np.sum((vel[-1] - path.velocity(s1)) ** 2))
-    E_r = angle(quat[-1], q_star) ** 2
-    dpsi = angle(quat[0], q_star)
+    E_r = hand_angle(quat[-1], q_star) ** 2
+    dpsi = hand_angle(quat[0], q_star)
     w = np.linalg.norm(omega, axis=1)
     E_w = max(0.5 * np.sum(0.5 * (w[1:] + w[:-1]) * dt) + 0.5 * w.max() * span - dpsi, 0.0) ** 2
     # υ: the beat starts at mid-upstroke φ = π (1 + u_α); downstroke while φ mod 2π < 2π u_α
@@ -601,10 +606,7 @@ def hand_smooth_evaluation(traj, path, weights, mass, beat, k, k0=0, wind_end=(0
     """The smooth E of one window, written out here: softplus ramps, power-mean maxima, the logistic upstroke."""
     from workbench.path import desired_orientation_from_frame, facing_fallback
 
-    t = np.asarray(traj.times)[k0:]
-    pos, vel = traj.position[k0:], traj.velocity[k0:]
-    quat, omega = traj.quaternion[k0:], traj.angular_velocity[k0:]
-    dt, span = np.diff(t), t[-1] - t[0]
+    t, pos, vel, quat, omega, dt, span = _window(traj, k0)
     s1 = path.closest(pos[-1])
     speeds = np.linalg.norm(vel, axis=1)
     tangent, curvature, normal = path.frame(s1)
@@ -614,11 +616,7 @@ def hand_smooth_evaluation(traj, path, weights, mass, beat, k, k0=0, wind_end=(0
     )  # fmt: skip
     q_star = np.asarray(q_star, dtype=float).reshape(4)
 
-    def angle(a, b):
-        a, b = a / np.linalg.norm(a), b / np.linalg.norm(b)
-        return 2.0 * math.acos(min(1.0, abs(float(a @ b))))
-
-    dpsi = angle(quat[0], q_star)
+    dpsi = hand_angle(quat[0], q_star)
     w = np.linalg.norm(omega, axis=1)
     trapezoid = np.concatenate([[dt[0] / 2], (dt[1:] + dt[:-1]) / 2, [dt[-1] / 2]])
     E_w = float(softplus(0.5 * np.sum(0.5 * (w[1:] + w[:-1]) * dt) + 0.5 * power_mean(w, trapezoid, k) * span - dpsi, k)) ** 2
@@ -630,7 +628,7 @@ def hand_smooth_evaluation(traj, path, weights, mass, beat, k, k0=0, wind_end=(0
     terms = {
         "E_p": float(np.sum((pos[-1] - path.point(s1)) ** 2)),
         "E_v": float(np.sum((vel[-1] - path.velocity(s1)) ** 2)),
-        "E_r": angle(quat[-1], q_star) ** 2,
+        "E_r": hand_angle(quat[-1], q_star) ** 2,
         "E_w": E_w,
         "E_u": E_u,
         "E_f": float(np.sum(np.asarray(traj.feather_backward_sq)[k0:] * dt) / span),
