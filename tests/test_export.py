@@ -432,3 +432,25 @@ def test_the_help_reads_as_plain_text(capsys):
     text = capsys.readouterr().out
     assert "usage: workbench export" in text and "--rate HZ" in text
     assert not re.search(r"``|:(mod|func|class|meth):|§", text)
+
+
+def test_read_flight_gives_the_flight_and_the_model_that_flew_it():
+    """The public reader the viewer uses: the folder's flight and the bird it names, checked against each other."""
+    flight, model = export.read_flight(CRUISE)
+    assert flight.bird == model.name == "eagle"
+    assert flight.names == model.state_names
+    np.testing.assert_array_equal(flight.states, results.load(CRUISE).states)
+
+
+def test_node_origins_puts_the_trunk_at_the_state_position_and_every_segment_on_the_bird(flight, model):
+    """Node 0 is the trunk, at the state's position; the vane segments lie within the half span of it."""
+    states = flight.states[[0, 50]]
+    links_only = export.node_origins(model, states, with_feathers=False)
+    everything = export.node_origins(model, states)
+    assert links_only.shape == (2, len(LINKS), 3)
+    assert everything.shape[1] > len(LINKS)
+    np.testing.assert_allclose(everything[:, : len(LINKS)], links_only, atol=1e-12)
+    np.testing.assert_allclose(links_only[:, 0], states[:, :3], atol=1e-12)
+    reach = np.linalg.norm(everything - everything[:, :1], axis=2).max()
+    half_span = 0.5 * float(model.bird.reference.span)
+    assert 0.5 * half_span < reach < 1.05 * half_span, reach  # 0.62 and 0.73 of the 1.02 m half span, wings partly flexed

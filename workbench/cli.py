@@ -805,6 +805,16 @@ def _add_bird(command, default: str | None, default_text: str) -> None:
     command.set_defaults(bird_default=default)
 
 
+def _add_result_dir(command, rate_what: str, out_help: str) -> None:
+    """RESULT_DIR, --rate and --out, as export and view take them."""
+    command.add_argument("result_dir", type=Path, metavar="RESULT_DIR", help="a results folder: workbench fly's or simulate's --out, or a shipped flight (lessons/data/flights/...)")
+    command.add_argument(
+        "--rate", type=float, default=None, metavar="HZ",
+        help=f"{rate_what} (default: {export_module_samples()} per the shortest wingbeat, or the saved states' rate if lower)",
+    )
+    command.add_argument("--out", type=Path, default=None, metavar="FILE", help=out_help)
+
+
 def _bird(args) -> str | None:
     """The bird of the command line, given as BIRD or --bird (the same one if both)."""
     from workbench.errors import ParameterError
@@ -894,22 +904,12 @@ def _parser() -> argparse.ArgumentParser:
 
     export_help = "write a results folder's flight as glTF binary (GLB: links, feather segments, paths) or BVH (the 11 links), for Blender and the web"
     export = commands.add_parser("export", help=export_help, description=export_help)
-    export.add_argument("result_dir", type=Path, metavar="RESULT_DIR", help="a results folder: workbench fly's or simulate's --out, or a shipped flight (lessons/data/flights/...)")
+    _add_result_dir(export, "samples per second", "the file to write (default: RESULT_DIR/flight.glb or flight.bvh)")
     export.add_argument("--format", required=True, help="glb or bvh")
-    export.add_argument(
-        "--rate", type=float, default=None, metavar="HZ",
-        help=f"samples per second (default: {export_module_samples()} per the shortest wingbeat, or the saved states' rate if lower)",
-    )
-    export.add_argument("--out", type=Path, default=None, metavar="FILE", help="the file to write (default: RESULT_DIR/flight.glb or flight.bvh)")
 
     view_help = "write flight.html: a self-contained web page that plays a results folder's flight (its GLB and model-viewer inlined; works offline)"
     view = commands.add_parser("view", help=view_help, description=view_help)
-    view.add_argument("result_dir", type=Path, metavar="RESULT_DIR", help="a results folder: workbench fly's or simulate's --out, or a shipped flight (lessons/data/flights/...)")
-    view.add_argument(
-        "--rate", type=float, default=None, metavar="HZ",
-        help=f"samples per second of the embedded GLB (default: as workbench export, {export_module_samples()} per the shortest wingbeat, or the saved states' rate if lower)",
-    )
-    view.add_argument("--out", type=Path, default=None, metavar="FILE", help="the page to write (default: RESULT_DIR/flight.html)")
+    _add_result_dir(view, "samples per second of the embedded GLB", "the page to write (default: RESULT_DIR/flight.html)")
 
     sweep_help = "run a sweep spec's cases (birds x parameter values, each a synthesis) on Dask; sweep.parquet, sweep.csv and plots"
     sweep_cmd = commands.add_parser("sweep", help=sweep_help, description=sweep_help)

@@ -75,7 +75,7 @@ from workbench.model import bird_model
 from workbench.results import Flight, as_flight, load
 from workbench.skeleton import BONE_AXES, LINKS
 
-__all__ = ["FORMATS", "SAMPLES_PER_BEAT", "TO_Y_UP", "export_flight", "export_rate", "write_glb", "write_bvh", "sample_times", "states_at", "link_parents", "euler_order"]
+__all__ = ["FORMATS", "SAMPLES_PER_BEAT", "TO_Y_UP", "export_flight", "export_rate", "read_flight", "node_origins", "write_glb", "write_bvh", "sample_times", "states_at", "link_parents", "euler_order"]
 
 #: The formats ``workbench export`` writes.
 FORMATS = ("glb", "bvh")
@@ -146,6 +146,17 @@ def _shortest_beat(flight: Flight) -> float | None:
 def saved_rate(flight: Flight) -> float:
     """The rate the flight's states were saved at (Hz): one over the median interval."""
     return 1.0 / float(_numpy.median(_numpy.diff(flight.times)))
+
+
+def read_flight(source) -> tuple[Flight, object]:
+    """The flight of ``source`` (a Flight or a results folder, as :func:`export_flight` takes) and the bird model that flew it, checked against it."""
+    flight = _flight(source)
+    return flight, _model(flight)
+
+
+def node_origins(model, states, with_feathers: bool = True) -> _numpy.ndarray:
+    """World origins (n, N, 3) of the 11 links, then (``with_feathers``) every vane segment, at each of ``states`` (n, n_x)."""
+    return _Poses(model, states, with_feathers).origin
 
 
 def export_rate(flight, rate: float | None = None) -> float:

@@ -732,8 +732,8 @@ class FeatherModel:
                     out[g.twist_idx] = value[:, -1]
         return f_ext, rates, stiffness
 
-    def _kinematics(self, q, v, wind):
-        """Per carrying body: link velocity, angular velocity, wind (link frame); rotations; spreads."""
+    def _kinematics(self, q, v):
+        """Rotations and origins of the links, per link its velocity and angular velocity (link frame), the wings' spreads."""
         tree = self.skeleton.tree
         R, p = forward_kinematics(tree, q)
         twists = link_velocities(tree, q, v)
@@ -742,7 +742,7 @@ class FeatherModel:
 
     def _numpy_loads(self, q, v, tail_spread, x, wind, detail=False):
         """Per group ``(group, overlap scale, kernel result)`` (numpy: the kernel on whole groups)."""
-        R, p, twists, spreads = self._kinematics(q, v, wind)
+        R, p, twists, spreads = self._kinematics(q, v)
         results = []
         for g in self.groups:
             c = _Columns(g.consts, g.segments, g.twist)
@@ -856,7 +856,7 @@ class FeatherModel:
         bodies = sorted({g.body for g in self.groups})
         slot = {b: 9 * i for i, b in enumerate(bodies)}
         q_s, v_s, w_s = _ca.SX.sym("q", tree.nq), _ca.SX.sym("v", tree.nv), _ca.SX.sym("wind", 3)
-        R, _, twists, spreads = self._kinematics(q_s, v_s, w_s)
+        R, _, twists, spreads = self._kinematics(q_s, v_s)
         kin_out = []
         for b in bodies:
             u, w = twists[b]

@@ -456,8 +456,8 @@ class Simulator:
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError("dt", dt, "a positive time step (s)")
         self.gravity = tuple(float(g) for g in gravity)
-        self.weight = float(self.skeleton.total_mass) * float(_numpy.linalg.norm(self.gravity))  #: the bird's weight m|g|, N
-        g = _numpy.linalg.norm(self.gravity)
+        g = float(_numpy.linalg.norm(self.gravity))
+        self.weight = float(self.skeleton.total_mass) * g  #: the bird's weight m|g|, N
         self._vertical = tuple(-_numpy.asarray(self.gravity) / g) if g > 0 else (0.0, 0.0, 1.0)  # the world's up, against gravity
         self.n_f = int(feathers.n_states)
         self.layout = StateLayout(self.n_f)

@@ -95,9 +95,9 @@ def bird_size(flight, model) -> float:
     """The bird's size (m): the diagonal of the box around its links' and vane segments' origins in the flight's first state."""
     import numpy
 
-    from workbench.export import _Poses
+    from workbench.export import node_origins
 
-    origins = _Poses(model, flight.states[:1]).origin[0]
+    origins = node_origins(model, flight.states[:1])[0]
     return float(numpy.linalg.norm(numpy.ptp(origins, axis=0)))
 
 
@@ -177,12 +177,11 @@ def view_flight(source, out=None, rate: float | None = None) -> tuple[Path, str]
     :func:`workbench.export.export_rate`. Raises :class:`ParameterError` for a
     bad rate, a folder that is not a flight's or an ``out`` that is a folder.
     """
-    from workbench.export import _flight, _model, export_rate
+    from workbench.export import export_rate, read_flight
 
     if rate is not None:
         export_rate(source, rate)  # checked before the folder is read
-    flight = _flight(source)
-    model = _model(flight)  # the flight's arrays checked before anything is measured on them
+    flight, model = read_flight(source)  # the flight's arrays checked before anything is measured on them
     rate = export_rate(flight, rate)
     path = _out_file(source, out)
     glb = _glb_bytes(flight, rate)
