@@ -339,7 +339,7 @@ def test_a_kernel_that_dies_before_its_first_reply_is_graded_again(tmp_path):
         calls = 0
         limits = None
 
-        def run(self, job_dir, notebook, wall):
+        def run(self, job_dir, notebook, wall, **settings):
             FlakyWorker.calls += 1
             if FlakyWorker.calls == 1:
                 return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}, ""
@@ -353,7 +353,7 @@ def test_a_kernel_that_dies_before_its_first_reply_is_graded_again(tmp_path):
     assert FlakyWorker.calls == 2 and result.status == "graded" and result.scores == {"q1": 2.0}
 
     class DeadKernel(FlakyWorker):
-        def run(self, job_dir, notebook, wall):
+        def run(self, job_dir, notebook, wall, **settings):
             DeadKernel.calls += 1
             return "done", {"ok": False, "error": "RuntimeError: Kernel died before replying to kernel_info"}, ""
 

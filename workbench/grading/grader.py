@@ -240,13 +240,27 @@ class _Runner:
         command = sandbox.sandbox_command(worker, bwrap=self.bwrap, package_dir=str(PACKAGE_DIR), job_dir=str(job_dir), env=env, limits=limits, slot=self.slot)
         return command, None
 
-    def job(self, job_dir: pathlib.Path, notebook: str) -> dict:
-        """The job line for a submission ``job_dir/submission/notebook``, in the paths the worker sees."""
+    def job(self, job_dir: pathlib.Path, notebook: str, timeout: float = DEFAULT_TIMEOUT, tests: dict[str, int] | None = None) -> dict:
+        """The job line for a submission ``job_dir/submission/notebook``, in the paths the worker sees.
+
+        ``timeout`` is the per-cell (and per-test) limit the worker enforces,
+        ``tests`` the number of test cases of each question (a cell that
+        checks a question gets that many more limits).
+        """
         if self.sandboxed:
             inside, out = sandbox.JOB_DIR, f"{sandbox.TMP_DIR}/out"
         else:
             inside, out = str(job_dir), str(job_dir / "out")
-        return {"submission": f"{inside}/submission/{notebook}", "autograder": f"{inside}/autograder.zip", "output_dir": out}
+        limits = self.limits or Limits(cpu_seconds=1)
+        return {
+            "submission": f"{inside}/submission/{notebook}",
+            "autograder": f"{inside}/autograder.zip",
+            "output_dir": out,
+            "timeout": float(timeout),
+            "tests": dict(tests or {}),
+            "isolate_kernel": self.sandboxed,
+            "kernel_tmp_bytes": int(limits.tmp_bytes) // 2,
+        }
 
     def _start(self, module: str, job_dir: pathlib.Path, stdin: bytes, wall_seconds: float, marker: str, python_path: str | None = None):
         """Run ``python -m module`` on ``stdin``; ``(state, answer, detail)`` read from its ``marker`` line.
@@ -271,14 +285,15 @@ class _Runner:
         bwrap_lines = [line for line in finished.stderr_tail.splitlines() if line.startswith(("bwrap:", "setpriv:", "prlimit:"))]
         return "died", None, (bwrap_lines[-1] if bwrap_lines else f"exit code {finished.returncode}")
 
-    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float):
+    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float, timeout: float = DEFAULT_TIMEOUT, tests: dict[str, int] | None = None):
         """Run one prepared job's notebook and tests in the student's sandbox; ``(state, answer, detail)``.
 
         ``state`` is "done", "timeout", "output-limit" or "died"; ``answer``
-        the worker's (untrusted) data: the record of the tests' calls and
-        what happened in the cells.
+        the worker's data: the record of the tests' calls (the kernel's,
+        untrusted: the referee scores it) and what the worker saw of the
+        cells (its own clock and process listing, see :mod:`workbench.grading.watch`).
         """
-        line = (json.dumps(self.job(job_dir, notebook)) + "\n").encode("utf-8")
+        line = (json.dumps(self.job(job_dir, notebook, timeout, tests)) + "\n").encode("utf-8")
         return self._start("workbench.grading.worker", job_dir, line, wall_seconds, MARKER)
 
     def referee(self, autograder: pathlib.Path, record: list, timeout: float, wall_seconds: float):
@@ -400,7 +415,7 @@ def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout,
         job_dir = pathlib.Path(tmp)
         notebook = _write_job(nb, path, autograder, job_dir)
         for _ in range(1 + KERNEL_START_RETRIES):
-            state, answer, detail = runner.run(job_dir, notebook, wall)
+            state, answer, detail = runner.run(job_dir, notebook, wall, timeout=timeout, tests={q.name: q.tests for q in questions})
             # A kernel that dies before its first reply has run none of the submission: a
             # machine hiccup (seen under load), not the student's doing. Grade it again.
             if not (state == "done" and not answer.get("ok") and _KERNEL_START_FAILURE in str(answer.get("error"))):

@@ -46,16 +46,13 @@ module, in the grading kernel; physics modules never do.
 
 from __future__ import annotations
 
-import ctypes
 import json
 import os
 import pathlib
 import signal
 import sys
-import threading
-import time
 
-__all__ = ["LEFTOVER_MARKER", "GradingTimeout", "descendants", "failure_answer", "install_time_limits", "kill_descendants", "send_answer"]
+__all__ = ["LEFTOVER_MARKER", "GradingTimeout", "command_line", "descendants", "failure_answer", "install_time_limits", "send_answer"]
 
 #: Start of the line a cell's output gets when it left processes running.
 LEFTOVER_MARKER = "[workbench grading]"
@@ -86,7 +83,8 @@ def descendants(pid: int) -> list[int]:
     return [p for p in found if p not in zombies]
 
 
-def _command_line(pid: int) -> str:
+def command_line(pid: int) -> str:
+    """The command line of process ``pid``, short (for messages); ``?`` if it is gone."""
     try:
         raw = pathlib.Path(f"/proc/{pid}/cmdline").read_bytes()
     except OSError:
@@ -95,62 +93,15 @@ def _command_line(pid: int) -> str:
     return " ".join(" ".join([argv[0].rsplit("/", 1)[-1], *argv[1:]]).split())[:60] or "?"
 
 
-#: Held while killing: the alarm's handler (main thread) waits for the watchdog's kill to be counted.
-_KILLING = threading.RLock()
-
-
-def kill_descendants(into: list[str] | None = None) -> list[str]:
-    """SIGKILL every process this one started (and their children); their command lines.
-
-    Rounds until none is left: a child forked between the listing and the
-    kill is reparented to this process (its subreaper) and found in the next
-    round. Reaps what it killed, so that a ``wait`` in the notebook returns
-    instead of blocking. The names are also appended to ``into``, under a
-    lock, so that the watchdog thread's kills are counted by the time the
-    alarm's handler reports them.
-    """
-    killed = []
-    with _KILLING:
-        for _ in range(50):
-            pids = descendants(os.getpid())
-            if not pids:
-                break
-            names = [_command_line(pid) for pid in pids]
-            for pid in pids:
-                try:
-                    os.kill(pid, signal.SIGKILL)
-                except (ProcessLookupError, PermissionError):
-                    pass
-            killed += names
-            _reap(time.monotonic() + 2.0)
-        if into is not None:
-            into += killed
-    return killed
-
-
-def _reap(deadline: float) -> None:
-    """Wait for this process's children until none is left (or ``deadline``)."""
-    while time.monotonic() < deadline:
+def _reap() -> None:
+    """Reap this process's children that have ended (killed by the worker, or done); never blocks."""
+    while True:
         try:
             reaped, _ = os.waitpid(-1, os.WNOHANG)
         except ChildProcessError:
             return
         if reaped == 0:
-            time.sleep(0.01)
-
-
-def _become_subreaper() -> None:
-    """Orphaned grandchildren are reparented to this process (Linux ``PR_SET_CHILD_SUBREAPER``)."""
-    try:
-        ctypes.CDLL(None, use_errno=True).prctl(36, 1, 0, 0, 0)
-    except (OSError, AttributeError):
-        pass  # not Linux: processes that detach escape the per-cell kill, not the sandbox
-
-
-def _processes(names: list[str]) -> str:
-    count = f"{len(names)} process{'es' if len(names) != 1 else ''}"
-    shown = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
-    return f"{count} ({shown})"
+            return
 
 
 class GradingTimeout(Exception):
@@ -165,18 +116,12 @@ class _Limits:
     seconds: float = 10.0
     what: str | None = None  # what the armed timer is timing; None when disarmed
     fired: bool = False  # the timer has stopped ``what`` once already
-    deadline: float | None = None  # time.monotonic() at which ``what`` runs out; None when disarmed
-    killed: list[str] = []  # processes the watchdog killed since ``what`` was armed
     record_to: str | None = None  # the file each test case's record is appended to (workbench.grading.record)
-    wake = threading.Condition()
 
     @classmethod
     def arm(cls, what: str, seconds: float | None = None) -> None:
         seconds = cls.seconds if seconds is None else seconds
-        with cls.wake:
-            cls.what, cls.fired, cls.killed = what, False, []
-            cls.deadline = time.monotonic() + seconds
-            cls.wake.notify()
+        cls.what, cls.fired = what, False
         # After the first alarm, one every second until disarmed: code that
         # swallows the first GradingTimeout (``except Exception``) gets another.
         signal.setitimer(signal.ITIMER_REAL, seconds, 1.0)
@@ -184,30 +129,9 @@ class _Limits:
     @classmethod
     def disarm(cls) -> float:
         """Stop the timer; the seconds it had left (0 if none was running)."""
-        with cls.wake:
-            cls.what, cls.deadline = None, None
+        cls.what = None
         remaining, _ = signal.setitimer(signal.ITIMER_REAL, 0)
         return remaining
-
-
-def _watchdog() -> None:
-    """Kill the processes of a cell or test whose time ran out (runs in a daemon thread).
-
-    The main thread may be blocked in a C call waiting for a child (``os.system``):
-    the alarm's handler runs only once that call returns, so the child dies here.
-    """
-    with _Limits.wake:
-        while True:
-            deadline = _Limits.deadline
-            if deadline is None:
-                _Limits.wake.wait()
-                continue
-            left = deadline - time.monotonic()
-            if left > 0:
-                _Limits.wake.wait(left)
-                continue
-            _Limits.deadline = None  # once per arming: the alarm's handler does the rest
-            kill_descendants(into=_Limits.killed)
 
 
 def _on_alarm(signum, frame):
@@ -219,13 +143,6 @@ def _on_alarm(signum, frame):
         # still reporting the first GradingTimeout. Let it finish.
         return
     _Limits.fired = True
-    kill_descendants(into=_Limits.killed)
-    killed = list(_Limits.killed)
-    if killed:
-        raise GradingTimeout(
-            f"{what} did not finish within {_Limits.seconds:g} s and was stopped; "
-            f"the {_processes(killed)} it had started and was waiting for were killed"
-        )
     raise GradingTimeout(
         f"{what} did not finish within {_Limits.seconds:g} s and was stopped: "
         "look for a loop that never ends (a while loop whose condition never changes)"
@@ -266,21 +183,18 @@ def _forget_limits_in_child() -> None:
     A child inherits a pending alarm of its parent; raising GradingTimeout in
     it would send a copy of the kernel on through the notebook's cells.
     """
-    global _KILLING
-    _Limits.what, _Limits.deadline, _Limits.fired = None, None, True
-    _Limits.wake, _KILLING = threading.Condition(), threading.RLock()  # a thread may have held them at the fork
+    _Limits.what, _Limits.fired = None, True
     signal.setitimer(signal.ITIMER_REAL, 0)
 
 
 def _before_cell(info=None):
+    _reap()
     _Limits.arm("this cell")
 
 
 def _after_cell(result=None):
     _Limits.disarm()
-    left = kill_descendants()
-    if left:
-        print(f"{LEFTOVER_MARKER} this cell left {_processes(left)} running: killed when the cell ended", file=sys.stderr, flush=True)
+    _reap()
 
 
 def install_time_limits(seconds: float, record_to: str | None = None) -> None:
@@ -304,9 +218,7 @@ def install_time_limits(seconds: float, record_to: str | None = None) -> None:
     _Limits.record_to = None if record_to is None else str(record_to)
     if getattr(test_case.call_func, "__name__", "") != "_timed_call_func":
         signal.signal(signal.SIGALRM, _on_alarm)
-        _become_subreaper()
         os.register_at_fork(after_in_child=_forget_limits_in_child)
-        threading.Thread(target=_watchdog, name="grading-watchdog", daemon=True).start()
         test_case.call_func = _timed_call_func
         shell = get_ipython()
         if shell is not None:

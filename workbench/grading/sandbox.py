@@ -51,7 +51,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["SANDBOX_UID_BASE", "Finished", "Limits", "SandboxUnavailable", "find_bwrap", "run", "sandbox_command"]
+__all__ = ["SANDBOX_UID_BASE", "Finished", "Limits", "SandboxUnavailable", "find_bwrap", "kernel_command", "run", "sandbox_command"]
 
 #: Debian reserves uids 65000-65533 and never allocates them; slot k of the grader runs as 65500 + k.
 SANDBOX_UID_BASE = 65500
@@ -192,6 +192,40 @@ def sandbox_command(command: list[str], *, bwrap: str, package_dir: str, job_dir
         drop = []
     nproc = ["prlimit", f"--nproc={limits.processes}:{limits.processes}", "--"]
     return [*args, "--", *drop, *nproc, *command]
+
+
+#: Where the kernel's sandbox sees its connection file (read-only).
+KERNEL_CONNECTION_FILE = "/grading/kernel.json"
+
+
+def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work_dir: str, record_dir: str, tmp_bytes: int) -> list[str]:
+    """The ``bwrap`` command line that runs the student's kernel in a sandbox of its own, inside the worker's.
+
+    Run by the worker (:mod:`workbench.grading.worker`), as the worker's
+    user. ``command`` is the kernel's command line, with the connection file
+    given as :data:`KERNEL_CONNECTION_FILE`. The kernel gets a user namespace
+    and a pid namespace of its own (it cannot see, signal or ptrace the
+    worker, nor open its files through ``/proc``: it has no ``/proc``), the
+    system and Python directories read-only, ``connection_file`` read-only,
+    ``work_dir`` (otter's copy of the submission, the tests and the
+    autograder's files, its working directory) as an overlay whose writes
+    go to a tmpfs nobody else sees, ``record_dir`` writable (the record of
+    the tests' calls, the only thing the worker reads back, as JSON), and a
+    ``/tmp`` of its own. It shares the worker's network namespace (loopback
+    only: the ZMQ sockets the worker talks to it on) and dies with the worker.
+    """
+    mounts = _Mounts()
+    for path in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/etc"):
+        mounts.system(path)
+    for path in _python_dirs():
+        mounts.ro(path)
+    args = [bwrap, "--unshare-user", "--uid", "65534", "--gid", str(NOGROUP_GID), "--unshare-pid", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
+    args += ["--die-with-parent", "--hostname", "kernel", *mounts.args, "--dev", "/dev", "--perms", "0555", "--dir", "/proc"]
+    args += ["--size", str(int(tmp_bytes)), "--perms", "1777", "--tmpfs", TMP_DIR, "--perms", "0700", "--dir", f"{TMP_DIR}/home"]
+    args += ["--overlay-src", work_dir, "--tmp-overlay", work_dir, "--bind", record_dir, record_dir]
+    args += ["--ro-bind", connection_file, KERNEL_CONNECTION_FILE, "--chdir", work_dir]
+    args += ["--unsetenv", "JPY_PARENT_PID", "--setenv", "HOME", f"{TMP_DIR}/home", "--setenv", "TMPDIR", TMP_DIR]
+    return [*args, "--", *command]
 
 
 def sandbox_env(extra: dict[str, str] | None = None) -> dict[str, str]:

@@ -32,68 +32,20 @@ from __future__ import annotations
 import json
 import os
 import pathlib
-import re
+import socket
+import stat
 import sys
 
+from workbench.grading import sandbox, watch
 from workbench.grading.kernel import LEFTOVER_MARKER, failure_answer, send_answer
+from workbench.grading.watch import SETUP_TAG
 
 MARKER = "@@workbench-grading@@ "
 
 #: The environment variable naming the record file, for the grader's setup cell in the kernel.
 RECORD_ENV = "WORKBENCH_GRADING_RECORD"
 
-#: Tag of the time-limit cell the grader puts on top of each submission.
-SETUP_TAG = "workbench_grading_setup"
-
-# Cells otter adds to the notebook it runs (its set-up and its results export).
-_OTTER_CELL_MARKERS = ("from otter import Notebook as notebook_", "from otter.execute import Checker", "import sys\nsys.path.append(")
-
-
-def _student_cells(executed):
-    """The code cells of the executed notebook that are the student's (not otter's, not ours)."""
-    for cell in getattr(executed, "cells", None) or []:
-        if cell.get("cell_type") != "code" or SETUP_TAG in cell.get("metadata", {}).get("tags", []):
-            continue
-        source = cell.get("source", "")
-        if not any(marker in source for marker in _OTTER_CELL_MARKERS):
-            yield cell
-
-
-def _first_line(cell) -> str:
-    return next((line.strip() for line in cell.get("source", "").splitlines() if line.strip()), "(empty cell)")[:70]
-
-
-def cell_errors(executed) -> list[str]:
-    """One line per student cell of the executed notebook that ended in an error or left processes running."""
-    lines = []
-    for cell in _student_cells(executed):
-        for output in cell.get("outputs", []):
-            if output.get("output_type") == "error":
-                evalue = " ".join(str(output.get("evalue", "")).split())
-                lines.append(f"the cell starting `{_first_line(cell)}` raised {output.get('ename')}: {evalue[:300]}")
-            elif output.get("output_type") == "stream":
-                for line in str(output.get("text", "")).splitlines():
-                    if line.startswith(LEFTOVER_MARKER):
-                        lines.append(f"the cell starting `{_first_line(cell)}`: {line[len(LEFTOVER_MARKER):].strip()[:300]}")
-    return lines
-
-
-def cell_counts(executed) -> dict[str, int]:
-    """How many student cells were stopped at the time limit, raised, and how many processes were killed."""
-    stopped = raised = killed = 0
-    for cell in _student_cells(executed):
-        for output in cell.get("outputs", []):
-            text = ""
-            if output.get("output_type") == "error":
-                if output.get("ename") == "GradingTimeout":
-                    stopped += 1
-                else:
-                    raised += 1
-                text = str(output.get("evalue", ""))
-            elif output.get("output_type") == "stream":
-                text = "\n".join(line for line in str(output.get("text", "")).splitlines() if line.startswith(LEFTOVER_MARKER))
-            killed += sum(int(n) for n in re.findall(r"(\d+) process(?:es)? \(", text))
-    return {"cells_stopped": stopped, "cells_raised": raised, "processes_killed": killed}
+__all__ = ["MARKER", "RECORD_ENV", "SETUP_TAG", "cap_cell_outputs", "main", "read_record"]
 
 
 #: Output kept per cell of the executed notebook; past it, outputs are dropped and the cell says so.
@@ -148,10 +100,14 @@ RECORD_CHARS = 12 << 20
 
 def read_record(path: pathlib.Path) -> list:
     """The test records the kernel wrote (one JSON line per test case run); lines that do not parse are dropped."""
-    if not path.is_file():
+    try:  # the kernel writes this file: a symlink or a FIFO in its place is not followed or waited on
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
         return []
-    with open(path, encoding="utf-8", errors="replace") as f:
-        text = f.read(RECORD_CHARS)
+    with os.fdopen(fd, "rb") as f:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return []
+        text = f.read(RECORD_CHARS).decode("utf-8", errors="replace")
     record = []
     for line in text.splitlines():
         try:
@@ -161,9 +117,54 @@ def read_record(path: pathlib.Path) -> list:
     return record
 
 
+def _no_pickles_from_the_kernel() -> None:
+    """Cut the two ways otter's client side unpickles what the kernel sends.
+
+    ``otter run`` starts a TCP server that unpickles the kernel's log records,
+    and loads the results pickle that its last cell writes: either would run
+    the kernel's code in the worker. The worker uses neither (the record is
+    JSON, the referee scores it), so the server is never started (the kernel's
+    logging handler finds nothing listening and drops its records) and the
+    results pickle is never read (otter carries on "without results").
+    """
+    import otter.execute
+
+    def no_server():
+        with socket.socket() as s:  # a port nothing listens on
+            s.bind(("127.0.0.1", 0))
+            port = s.getsockname()[1]
+        return ("127.0.0.1", port), lambda: None
+
+    class _NoPickle:
+        @staticmethod
+        def load(*args, **kwargs):
+            raise RuntimeError("the worker does not unpickle what the kernel wrote")
+
+        dump = staticmethod(lambda *args, **kwargs: None)
+
+    otter.execute.start_server = no_server
+    otter.execute.pickle = _NoPickle
+
+
+def _isolate_kernels(bwrap: str, record_dir: pathlib.Path, tmp_bytes: int) -> None:
+    """Start every kernel in a sandbox of its own (:func:`workbench.grading.sandbox.kernel_command`)."""
+    from jupyter_client.manager import KernelManager
+
+    original = KernelManager.format_kernel_cmd
+    if getattr(original, "__name__", "") == "_isolated_kernel_cmd":
+        return
+
+    def _isolated_kernel_cmd(self, extra_arguments=None):
+        command = [sandbox.KERNEL_CONNECTION_FILE if arg == self.connection_file else arg for arg in original(self, extra_arguments)]
+        work_dir = os.getcwd()  # otter's copy of the submission, where it starts the kernel
+        return sandbox.kernel_command(command, bwrap=bwrap, connection_file=self.connection_file, work_dir=work_dir, record_dir=str(record_dir), tmp_bytes=tmp_bytes)
+
+    KernelManager.format_kernel_cmd = _isolated_kernel_cmd
+
+
 def main() -> int:
-    # Answers go to a private copy of stdout; fd 1 itself (inherited by the
-    # kernels otter starts) and sys.stdout point to stderr from here on.
+    # Answers go to a private copy of stdout (not inherited: os.dup makes it close-on-exec);
+    # fd 1 itself (inherited by the kernels otter starts) and sys.stdout point to stderr from here on.
     answers = os.fdopen(os.dup(1), "w", encoding="utf-8")
     os.dup2(2, 1)
     sys.stdout = sys.stderr
@@ -171,6 +172,9 @@ def main() -> int:
     import otter.run
 
     cap_cell_outputs()
+    _no_pickles_from_the_kernel()
+    processes = watch.KernelProcesses(isolated=False)
+    watch.install(processes)
 
     # The kernels import the autograder's own copy of the package (its files/workbench,
     # which otter puts beside the submission), as on Gradescope: not the one this worker runs from.
@@ -183,12 +187,19 @@ def main() -> int:
             job = json.loads(line)
             output_dir = pathlib.Path(job["output_dir"])
             output_dir.mkdir(parents=True, exist_ok=True)
-            record_file = output_dir / "record.jsonl"
+            record_dir = output_dir / "record"
+            record_dir.mkdir(exist_ok=True)
+            record_file = record_dir / "record.jsonl"
             record_file.unlink(missing_ok=True)
             os.environ[RECORD_ENV] = str(record_file)  # the kernels otter starts inherit it (the grader's setup cell reads it)
-            results = otter.run.main(job["submission"], autograder=job["autograder"], output_dir=str(output_dir), no_logo=True)
-            executed = getattr(results, "notebook", None)
-            answer = {"ok": True, "record": read_record(record_file), "cell_errors": cell_errors(executed), **cell_counts(executed)}
+            processes.isolated = bool(job.get("isolate_kernel"))
+            if processes.isolated:
+                _isolate_kernels(sandbox.find_bwrap(), record_dir, int(job.get("kernel_tmp_bytes", 256 << 20)))
+            else:
+                watch.become_subreaper()  # detached processes stay the worker's descendants
+            with watch.watching(processes, float(job.get("timeout", 10.0)), dict(job.get("tests", {}))) as seen:
+                otter.run.main(job["submission"], autograder=job["autograder"], output_dir=str(output_dir), no_logo=True)
+            answer = {"ok": True, "record": read_record(record_file), "cell_errors": seen.lines(), **seen.counts()}
         except BaseException as err:  # noqa: BLE001 -- a submission must never end the worker
             answer = failure_answer(err)
         send_answer(answers, MARKER, answer)
