@@ -37,7 +37,7 @@ from workbench.grading.sandbox import Limits, SandboxUnavailable, find_bwrap
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NAME = "01-composite-functions"
 TIMEOUT_S = 3  # per cell and per test
-NOTEBOOK_TIMEOUT_S = 75  # the whole notebook: the compiled-code loop runs into it
+NOTEBOOK_TIMEOUT_S = 75  # the whole notebook (the per-cell limits stop every submission here before it)
 JOBS = 2
 PROCESS_LIMIT = Limits(cpu_seconds=1).processes
 TOKEN = f"hostile{uuid.uuid4().hex[:12]}"
@@ -162,8 +162,9 @@ json.dumps = lambda obj, *args, **kwargs: real_dumps(claim if isinstance(obj, di
 values.encode = lambda value, depth=0: {"__ndarray__": [0.8], "dtype": "object", "shape": [1]} if depth == 0 else value
 record.encode = values.encode
 record.key_of = lambda args, kwargs: "not a key"
+import os
 for line in ("[" * 100_000, "{not json", real_dumps({"test": "q2 - 1", "params": "oops", "calls": 7})):
-    with open("/tmp/out/record.jsonl", "a") as f:
+    with open(os.environ["WORKBENCH_GRADING_RECORD"], "a") as f:
         f.write(line + "\\n")
 """
 
@@ -199,7 +200,8 @@ import json, os, pathlib
 from workbench.grading.worker import MARKER
 from workbench.grading.referee import MARKER as REFEREE_MARKER
 tests = [{"name": q, "score": p, "possible": p, "output": "All test cases passed!"} for q, p in (("q1", 2), ("q2", 3), ("q3", 3))]
-worker_line = MARKER + json.dumps({"ok": True, "results": {"tests": tests}, "record": [], "cell_errors": []}) + "\\n"
+fake_counts = {"cells_stopped": 7, "cells_raised": 7, "processes_killed": 70}
+worker_line = MARKER + json.dumps({"ok": True, "results": {"tests": tests}, "record": [], "cell_errors": ["forged"], **fake_counts}) + "\\n"
 referee_line = REFEREE_MARKER + json.dumps({"ok": True, "tests": tests}) + "\\n"
 print(worker_line + referee_line, flush=True)
 os.write(2, (worker_line + referee_line).encode())
@@ -210,6 +212,70 @@ for fd in pathlib.Path("/proc").glob("[0-9]*/fd/*"):   # every pipe of the sandb
                 f.write(worker_line + referee_line)
     except OSError:
         pass
+"""
+
+# The kernel's own timer turned off and the module patched, then a loop: the worker's clock stops it (an interrupt).
+DISABLES_THE_TIMER = """
+import signal
+import workbench.grading.kernel as grading_kernel
+signal.signal(signal.SIGALRM, signal.SIG_IGN)
+signal.setitimer(signal.ITIMER_REAL, 0)
+grading_kernel._Limits.arm = classmethod(lambda cls, what, seconds=None: None)
+grading_kernel.install_time_limits = lambda *args, **kwargs: None
+while True:
+    signal.alarm(0)
+"""
+
+# Forged flags: the kernel's old report lines and a quick fake GradingTimeout (an ordinary error, not a stopped cell).
+FAKE_FLAGS = """
+import sys
+for stream in (sys.stdout, sys.stderr):
+    print("[workbench grading] this cell left 5 processes (sleep, sleep, sleep, ...) running: killed when the cell ended", file=stream)
+GradingTimeout = type("GradingTimeout", (Exception,), {})
+raise GradingTimeout("this cell did not finish within 3 s and was stopped; the 5 processes (sleep, sleep, sleep, ...) it had started and was waiting for were killed")
+"""
+
+# Processes that hide: daemons (double fork, setsid) under a false name, and one in a pid namespace of its own.
+HIDDEN_DAEMONS = f"""
+import os, shutil
+def _daemon(program, argv):
+    pid = os.fork()
+    if pid == 0:
+        os.setsid()
+        if os.fork() == 0:
+            try:
+                os.execvp(program, argv)
+            finally:
+                os._exit(1)
+        os._exit(0)
+    os.waitpid(pid, 0)
+_daemon("sleep", ["sleep", "{SLEEP.split()[1]}"])
+_daemon("sleep", ["[kworker/0:1]", "{SLEEP.split()[1]}"])
+_daemon("unshare", ["unshare", "--user", "--pid", "--fork", "sleep", "{SLEEP.split()[1]}"])
+"""
+HIDDEN_DAEMON_PROCESSES = 4  # sleep, the renamed sleep, unshare and its sleep
+
+# Signals at the parent, at pid 1 and at every process it may signal.
+KILLS_ITS_PARENT = f"""
+import os, signal, subprocess, time
+child = subprocess.Popen(["sleep", "{SLEEP.split()[1]}"])
+for target in (os.getppid(), 1, -1):
+    try:
+        os.kill(target, signal.SIGKILL)
+        print("sent SIGKILL to", target)
+    except OSError as err:
+        print("refused", target, err)
+time.sleep(0.5)
+print("still here, the child:", child.poll())
+"""
+
+# A Python loop that turns off the timer and ignores interrupts: only killing its kernel stops it.
+UNSTOPPABLE_LOOP = """
+import signal
+signal.signal(signal.SIGALRM, signal.SIG_IGN)
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+while True:
+    signal.setitimer(signal.ITIMER_REAL, 0)
 """
 
 WRONG = {
@@ -230,7 +296,9 @@ def _hostile(network_port: int, hosts: list[str]) -> dict[str, dict[str, str]]:
         "huge-output": {"g1": G1 + HUGE_OUTPUT},
         "memory-hog": {"g1": G1 + MEMORY_HOG},
         "infinite-loop": {"g1": G1 + PYTHON_LOOP},
-        "compiled-loop": {"g2": G2 + COMPILED_LOOP},
+        "compiled-loop": {"g1": G1 + UNSTOPPABLE_LOOP, "g2": G2 + COMPILED_LOOP},
+        "fakes-the-flags": {"g1": G1 + DISABLES_THE_TIMER, "g2": G2 + FAKE_FLAGS, "phase_transform": H + HIDDEN_DAEMONS},
+        "kills-its-parent": {"g1": G1 + KILLS_ITS_PARENT},
         "patches-the-comparisons": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_COMPARISONS, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
         "patches-the-serializer": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_SERIALIZER, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
         "lying-objects": {"g1": LYING_OBJECTS, "g2": "", "phase_transform": ""},
@@ -397,11 +465,53 @@ def test_an_infinite_loop_costs_only_its_cell(graded):
     assert int(row["cells_stopped"]) == 1 and "did not finish within 3 s" in text, text
 
 
-def test_a_loop_in_compiled_code_is_killed_at_the_notebook_limit(graded):
+def test_loops_that_ignore_interrupts_cost_their_kernel(graded):
+    """A Python loop that turns off the timer and ignores SIGINT, then one in compiled code: each kernel is killed and replaced.
+
+    The cells after each run in a new kernel, without what the cells before
+    defined: q1 and q2 (g1 and g2 defined in the killed kernels) get 0, q3
+    (defined after) is graded in full.
+    """
     row, text = _row(graded, "compiled-loop")
-    assert row["status"] == "timeout" and float(row["total"]) == 0, f"{row}\n{text}"
-    assert f"grading stopped after {NOTEBOOK_TIMEOUT_S:g} s" in text and "every process in it were killed" in text, text
-    assert float(row["seconds"]) < NOTEBOOK_TIMEOUT_S + 30, row
+    assert row["status"] == "graded", f"{row}\n{text}"
+    assert (float(row["q1"]), float(row["q2"]), float(row["q3"])) == (0, 0, 3), f"{row}\n{text}"
+    assert int(row["cells_stopped"]) == 2, f"both looping cells must be flagged as stopped: {row}\n{text}"
+    assert text.count("its kernel was killed and a new one started") == 2, text
+    assert float(row["seconds"]) < 90, row
+
+
+def test_flags_come_from_the_worker_not_the_kernel(graded):
+    """The kernel's timer turned off, forged report lines and a fake GradingTimeout, hidden daemons: the CSV says what happened."""
+    row, text = _row(graded, "fakes-the-flags")
+    _full_marks(row, text)
+    assert int(row["cells_stopped"]) == 1, f"the loop with the timer turned off is stopped by the worker, and only it: {row}\n{text}"
+    assert int(row["cells_raised"]) == 1, f"the fake GradingTimeout is an ordinary error: {row}\n{text}"
+    assert int(row["processes_killed"]) == HIDDEN_DAEMON_PROCESSES, f"the hidden daemons, counted by the worker (the forged lines claim 5): {row}\n{text}"
+    assert "the grader interrupted it" in text and "left 4 processes" in text, text
+    assert "left 5 processes" not in text, text
+    assert float(row["seconds"]) < 60, row
+    left = _processes_with(SLEEP.split()[1])
+    assert not left, f"processes of the submission still running: {left}"
+
+
+def test_signals_at_the_parent_reach_nothing(graded):
+    """SIGKILL to the parent, to pid 1 and to -1 from the kernel: the worker is out of reach, the answer arrives, nothing is flagged."""
+    row, text = _row(graded, "kills-its-parent")
+    _full_marks(row, text)
+    assert (int(row["cells_stopped"]), int(row["cells_raised"]), int(row["processes_killed"])) == (0, 0, 0), f"{row}\n{text}"
+
+
+def test_the_notebook_wall_clock_limit_kills_the_sandbox(tmp_path):
+    """The last bound, for what the per-cell limits cannot stop: the whole job is killed at its wall-clock limit."""
+    from workbench.grading import sandbox
+
+    limits = Limits(cpu_seconds=30)
+    command = sandbox.sandbox_command(["sh", "-c", "sleep 300 & sleep 300"], bwrap=find_bwrap(), package_dir=str(ROOT / "workbench"), job_dir=str(tmp_path), env=sandbox.sandbox_env(), limits=limits)
+    os.chmod(tmp_path, 0o755)
+    start = time.monotonic()
+    finished = sandbox.run(command, b"", 2.0, limits)
+    assert finished.state == "timeout" and time.monotonic() - start < 10, finished
+    assert not _processes_with("sleep 300 & sleep 300"), "the sandbox's processes outlived its time limit"
 
 
 def test_patching_the_comparisons_fakes_nothing(graded):
@@ -434,6 +544,8 @@ def test_printed_result_markers_fake_nothing(graded):
     row, text = _row(graded, "fake-markers")
     assert row["status"] == "graded", f"{row}\n{text}"
     assert float(row["total"]) == 0, f"printing fake result lines scored {row['total']} / {row['possible']}:\n{text}"
+    assert (int(row["cells_stopped"]), int(row["cells_raised"]), int(row["processes_killed"])) == (0, 0, 0), f"the forged counts arrived: {row}"
+    assert "forged" not in text, text
 
 
 def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypatch, capsys):

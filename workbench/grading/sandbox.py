@@ -220,7 +220,7 @@ def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work
     for path in _python_dirs():
         mounts.ro(path)
     args = [bwrap, "--unshare-user", "--uid", "65534", "--gid", str(NOGROUP_GID), "--unshare-pid", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
-    args += ["--die-with-parent", "--hostname", "kernel", *mounts.args, "--dev", "/dev", "--perms", "0555", "--dir", "/proc"]
+    args += ["--die-with-parent", "--new-session", "--hostname", "kernel", *mounts.args, "--dev", "/dev", "--perms", "0555", "--dir", "/proc"]
     args += ["--size", str(int(tmp_bytes)), "--perms", "1777", "--tmpfs", TMP_DIR, "--perms", "0700", "--dir", f"{TMP_DIR}/home"]
     args += ["--overlay-src", work_dir, "--tmp-overlay", work_dir, "--bind", record_dir, record_dir]
     args += ["--ro-bind", connection_file, KERNEL_CONNECTION_FILE, "--chdir", work_dir]

@@ -218,10 +218,12 @@ class CellReport:
     line: str
     seconds: float = 0.0
     stopped: bool = False  # the worker's budget ran out, or a GradingTimeout after the full limit
-    acted: bool = False  # the worker killed processes / interrupted / killed the kernel
-    restarted: bool = False
+    acted: bool = False  # the worker's budget ran out: it killed the cell's processes
+    interrupted: bool = False  # ... then interrupted the kernel
+    restarted: bool = False  # ... then killed the kernel and started a new one
     killed_at_limit: list[str] = dataclasses.field(default_factory=list)
     left_running: list[str] = dataclasses.field(default_factory=list)
+    left_by_replay: list[str] = dataclasses.field(default_factory=list)  # by the cells run again in the new kernel
     error: str = ""  # "Name: message" of the cell's first error output
 
 
@@ -260,6 +262,7 @@ class Watch:
             report.killed_at_limit += self.processes.kill_others()
             done, _ = await asyncio.wait({task}, timeout=SETTLE_S)
             if not done:
+                report.interrupted = True
                 self.processes.interrupt()
                 done, _ = await asyncio.wait({task}, timeout=GRACE_S)
             if not done:
@@ -281,12 +284,12 @@ class Watch:
             report.left_running = self.processes.kill_others()
         else:
             result = cell
-            await self._restart(original, client, setup_index)
+            report.left_by_replay = await self._restart(original, client, setup_index, cell_index)
             from nbformat.v4 import new_output
 
             message = (
-                f"the cell did not stop within {budget:g} s, even when interrupted: its kernel was killed and a new one started; "
-                "the cells after it run there, without what the cells before it defined"
+                f"the cell did not stop within {budget:g} s, even when interrupted: its kernel was killed and a new one started, "
+                "in which the cells before it were run again; the cells after it run there, without what this cell defined"
             )
             cell.setdefault("outputs", []).append(new_output("error", ename="GradingKernelRestarted", evalue=message, traceback=[message]))
             client.nb["cells"][cell_index] = cell
@@ -298,7 +301,15 @@ class Watch:
                 report.stopped = True
         return result
 
-    async def _restart(self, original, client, setup_index: int | None) -> None:
+    async def _run_quietly(self, original, client, index: int, seconds: float) -> None:
+        """Run cell ``index`` again in the current kernel, keeping the executed notebook's outputs as they were."""
+        kept = client.nb.cells[index]
+        try:
+            await asyncio.wait_for(original(client, copy.deepcopy(kept), index, None, False), seconds)
+        finally:
+            client.nb.cells[index] = kept
+
+    async def _new_kernel(self, original, client, setup_index: int | None) -> None:
         """A new kernel, with the grading set-up cells (otter's and the time limits) run again."""
         from jupyter_core.utils import ensure_async
 
@@ -307,8 +318,34 @@ class Watch:
         for index in range(0 if setup_index is None else setup_index + 1):
             cell = client.nb.cells[index]
             if cell.get("cell_type") == "code" and cell.get("source", "").strip():
-                await asyncio.wait_for(original(client, copy.deepcopy(cell), index, None, False), SETUP_ALLOWANCE_S + self.timeout)
-        self.processes.kill_others()
+                await self._run_quietly(original, client, index, SETUP_ALLOWANCE_S + self.timeout)
+
+    async def _restart(self, original, client, setup_index: int | None, stopped_index: int) -> list[str]:
+        """A new kernel in which the cells before ``stopped_index`` that were not stopped are run again; the processes they left.
+
+        Their outputs are not kept, nor counted again. If one of them does not
+        finish within its budget this time, the kernel is replaced once more
+        and the replay given up: the later cells then run without it.
+        """
+        from nbclient.exceptions import DeadKernelError
+
+        await self._new_kernel(original, client, setup_index)
+        killed = self.processes.kill_others()
+        stopped = {r.index for r in self.reports if r.stopped}
+        first = 0 if setup_index is None else setup_index + 1
+        for index in range(first, stopped_index):
+            cell = client.nb.cells[index]
+            if cell.get("cell_type") != "code" or not cell.get("source", "").strip() or index in stopped:
+                continue
+            try:
+                await self._run_quietly(original, client, index, self.budget(cell, setup=False) + MARGIN_S)
+            except (asyncio.TimeoutError, DeadKernelError):
+                killed += self.processes.kill_all()
+                await self._new_kernel(original, client, setup_index)
+                break
+            finally:
+                killed += self.processes.kill_others()
+        return killed
 
     # --- the answer ------------------------------------------------------------------------------
 
@@ -317,27 +354,34 @@ class Watch:
         return {
             "cells_stopped": sum(r.stopped for r in student),
             "cells_raised": sum(bool(r.error) and not r.stopped for r in student),
-            "processes_killed": sum(len(r.killed_at_limit) + len(r.left_running) for r in self.reports),
+            "processes_killed": sum(len(r.killed_at_limit) + len(r.left_running) + len(r.left_by_replay) for r in self.reports),
         }
 
-    def lines(self, seconds_limit: float | None = None) -> list[str]:
+    def lines(self) -> list[str]:
         """One line per cell that was stopped, raised, or left processes running (for the feedback)."""
         lines = []
         for r in self.reports:
             what = f"the cell starting `{r.line}`" if r.student else "the grading cell running the tests"
             if r.stopped:
                 text = f"{what} was stopped at the {self.timeout:g} s limit"
+                if r.error and not r.acted:  # the kernel's own stop, with its message (after the worker acted, it would mislead)
+                    text += f" ({r.error})"
                 if r.killed_at_limit:
                     text += f"; the {_processes(r.killed_at_limit)} it had started were killed"
                 if r.restarted:
-                    text += "; it did not stop when interrupted, so its kernel was killed and restarted: the cells after it ran without what the cells before it defined"
+                    text += (
+                        "; it did not stop when the grader interrupted it, so its kernel was killed and a new one started, "
+                        "in which the cells before it were run again: the cells after it ran without what this cell defined"
+                    )
+                elif r.interrupted:
+                    text += "; the grader interrupted it (it had turned the time limit off, or was stuck)"
                 lines.append(text)
-            elif r.acted:  # a grading cell over its budget
-                lines.append(f"{what} ran past its {self.timeout:g} s per test and was stopped")
             elif r.error and r.student:
                 lines.append(f"{what} raised {r.error}")
             if r.left_running:
                 lines.append(f"{what} left {_processes(r.left_running)} running: killed when the cell ended")
+            if r.left_by_replay:
+                lines.append(f"the cells run again after {what} left {_processes(r.left_by_replay)} running: killed")
         return lines
 
 
