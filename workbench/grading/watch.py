@@ -365,7 +365,7 @@ class Watch:
             if r.stopped:
                 text = f"{what} was stopped at the {self.timeout:g} s limit"
                 if r.error and not r.acted:  # the kernel's own stop, with its message (after the worker acted, it would mislead)
-                    text += f" ({r.error})"
+                    text += f": it raised {r.error}"
                 if r.killed_at_limit:
                     text += f"; the {_processes(r.killed_at_limit)} it had started were killed"
                 if r.restarted:
