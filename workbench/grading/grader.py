@@ -6,8 +6,13 @@ own (:mod:`workbench.grading.sandbox`): an unprivileged uid of its own (when
 the grader runs as root; the caller's uid in a user namespace otherwise), no
 capabilities, no network, its own pid namespace, everything read-only but a
 size-limited throwaway ``/tmp``, and rlimits on CPU time, address space,
-processes and file size. At its wall-clock limit the whole sandbox is
-killed, every process in it. Without bubblewrap :func:`grade` raises
+processes and file size. The worker is the Jupyter client; the student's
+code runs in the kernel, which the worker starts in a second sandbox inside
+the first (:func:`workbench.grading.sandbox.kernel_command`): a user and a
+pid namespace of its own, no ``/proc``, none of the worker's files, its own
+``/tmp``. From there the student's code cannot see, signal or trace the
+worker, nor write to its output. At its wall-clock limit the whole sandbox
+is killed, every process in it. Without bubblewrap :func:`grade` raises
 :class:`SandboxUnavailable` unless called with ``unsafe_no_sandbox=True``.
 For a fully isolated container per submission, otter's own ``otter grade``
 runs each one in Docker.
@@ -28,30 +33,46 @@ process changes only the data it sends: values the tests did not ask for
 fail the tests, lying objects arrive as the numbers they held or as opaque
 stand-ins that refuse to be read as numbers, and nothing is unpickled. The
 record is trusted for nothing but "this function returned this for these
-arguments", which is what a student's function is graded on. What the
-worker reports about the cells (errors, stopped cells, killed processes)
-also comes from the student's sandbox: it is shown as reported, and a
-hostile notebook can hide its own misbehaviour there (not its score).
+arguments", which is what a student's function is graded on.
+
+**The cell flags are the worker's own observation** (:mod:`workbench.grading.watch`):
+the worker times every cell on its own clock, stops it from outside at its
+budget, lists and kills the processes the kernel started (it sees the
+kernel's pid namespace in ``/proc``) and counts them. ``cells_stopped`` and
+``processes_killed`` are therefore what happened, whatever the notebook
+prints, patches or forges; ``cells_raised`` counts the error outputs the
+kernel sent, as sent (a notebook can hide its own error, as ``try`` /
+``except`` would; it cannot make a cell look stopped sooner than the limit,
+nor invent processes). Without the sandbox (``unsafe_no_sandbox``) the kernel
+runs as the grader's user, beside the worker: the flags are then as
+trustworthy as that user.
 
 Nothing one submission does can stop the batch:
 
 * **a cell or a test that loops forever** is stopped after ``timeout``
-  seconds (:mod:`workbench.grading.kernel`, installed by one cell put at the
-  top of the copy that is graded). That cell or test counts as an error;
-  every other test still counts. Processes the cell started are killed with
-  it, and processes a cell leaves running are killed when it ends; the CSV
-  counts them (``cells_stopped``, ``cells_raised``, ``processes_killed``) and
-  the feedback names them;
+  seconds: first by a timer in the kernel (:mod:`workbench.grading.kernel`,
+  installed by one cell put at the top of the copy that is graded), which
+  stops a Python loop with a readable ``GradingTimeout``; and if that timer
+  was turned off or cannot act (a wait for a child process, a loop in
+  compiled code), by the worker at the cell's budget (``timeout`` plus one
+  ``timeout`` per test the cell runs, plus a second): it kills the
+  processes the kernel started, interrupts the kernel, and as a last resort
+  kills the kernel and starts a new one, in which the cells before that one
+  are run again (what the stopped cell defined is lost). That cell or test
+  counts as an error; every other test still counts. Processes a cell
+  leaves running are killed when it ends. The CSV counts them
+  (``cells_stopped``, ``cells_raised``, ``processes_killed``) and the
+  feedback names them;
 * **a cell that raises** is recorded and grading goes on (otter runs the
   notebook with errors allowed): the questions that need what it failed to
   define get 0, with the error in the feedback;
 * **a file that is not a valid notebook** (broken JSON, not nbformat) gets 0
   on every question and a message, without starting otter;
 * **anything else**, otter failing on the submission, its kernel dying (a
-  crash or a resource limit), or a notebook still running after the
-  wall-clock limit ``notebook_timeout`` (a loop in compiled code that the
-  per-cell limit cannot stop), gets 0 on every question and a message naming
-  what happened; the batch goes on.
+  crash, ``os._exit``, or a resource limit), or a notebook still running
+  after the wall-clock limit ``notebook_timeout`` (the last bound, for what
+  the per-cell budgets do not catch), gets 0 on every question and a message
+  naming what happened; the batch goes on.
 
 * **a record the referee cannot score** (it timed out or died on it) gets 0
   on every question and a message.
@@ -457,7 +478,7 @@ def _list(value) -> list:
 
 
 def _count(value) -> int:
-    """A count from the student's sandbox: an int >= 0, else 0 (it is data, not trusted)."""
+    """A count from the worker's answer: an int >= 0, else 0 (it crosses a pipe as data)."""
     return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 

@@ -20,28 +20,30 @@ From then on, in that kernel,
   the question still count.
 
 The limit is a ``SIGALRM`` timer, so it stops Python code (any loop written
-in a notebook) but not a single long call into compiled code; the grader's
-wall-clock limit per notebook is the safety net for that.
-
-Processes a cell starts do not outlive it: the kernel becomes their child
-subreaper (orphans are reparented to it, not to the sandbox's init), a
-watchdog thread kills every process the kernel started when the cell's time
-runs out (a cell waiting in ``os.system('sleep 300')`` holds no GIL but
-would not see the alarm until its child ends), and whatever a cell leaves
-running is killed when the cell ends. Each time it says so: the timeout's
-message counts the processes killed, and a cell that left processes behind
-gets a line starting with :data:`LEFTOVER_MARKER` in its output, which the
-worker reports (:mod:`workbench.grading.worker`).
+in a notebook) with a readable ``GradingTimeout``, but not a single long
+call into compiled code, nor a wait for a child process. It is the first,
+friendly stop only: the grader does not rely on it. The worker, the Jupyter
+client outside the kernel's sandbox, times every cell on its own clock and
+stops it from there when this timer did not (it was turned off, or could not
+act), and it lists, kills and counts the processes the kernel started
+(:mod:`workbench.grading.watch`). A ``GradingTimeout`` counts as a stopped
+cell only when the worker's clock says the cell ran the whole limit, so a
+notebook that patches or imitates this module cannot change the CSV's
+flags; it only loses the friendly message.
+The kernel only reaps its children that have ended before and after each
+cell (the worker kills them, a process that was not waited for would stay a
+zombie). :data:`LEFTOVER_MARKER` starts the lines the worker adds to a
+cell's output (a cell that printed too much).
 
 With a record file, each test case also runs under
 :func:`workbench.grading.record.record_test`, which writes down the test's
 calls of the notebook's functions for the referee (:mod:`workbench.grading.referee`).
 
-None of this defends against a submission that patches this module: the
-sandbox (:mod:`workbench.grading.sandbox`) is what bounds the time, the
-processes and the files of a hostile one, and the referee, outside it, is
-what scores it. Only the grader imports this
-module, in the grading kernel; physics modules never do.
+The sandbox (:mod:`workbench.grading.sandbox`) is what bounds the time, the
+processes and the files of a hostile submission, the worker what reports
+on them, and the referee, outside it, what scores it. Only the grader
+imports this module, in the grading kernel (and :func:`descendants` in the
+worker and the grader); physics modules never do.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ import sys
 
 __all__ = ["LEFTOVER_MARKER", "GradingTimeout", "command_line", "descendants", "failure_answer", "install_time_limits", "send_answer"]
 
-#: Start of the line a cell's output gets when it left processes running.
+#: Start of the lines the worker adds to a cell's output.
 LEFTOVER_MARKER = "[workbench grading]"
 
 

@@ -23,6 +23,20 @@ run`` and the student's notebook in a Jupyter kernel. What the sandbox gives
 * **its own processes**: a pid namespace; at the time limit the grader kills
   bubblewrap and, with ``--die-with-parent``, every process inside goes with
   it, however it was started.
+* **the student's kernel in a sandbox of its own** (:func:`kernel_command`,
+  started by the worker, unprivileged, nested in this one): its own user
+  and pid namespaces, so it cannot name, signal or trace the worker (it runs
+  as the same uid outside, but sees only its own processes); no ``/proc``
+  at all (a nested, unprivileged sandbox cannot mount a ``/proc`` of its own
+  under this one's, whose ``/proc/sys`` and others bubblewrap covers
+  read-only, and the worker's would let the kernel open the worker's file
+  descriptors); the system and Python read-only, otter's copy of the
+  submission as an overlay whose writes nobody else sees, one writable
+  directory for the record of the tests' calls, and a ``/tmp`` of its own.
+  It shares the worker's network namespace, loopback only, where the
+  worker talks to it over ZMQ. From outside, the worker sees the kernel's
+  processes in its ``/proc`` and kills and counts them
+  (:mod:`workbench.grading.watch`).
 * **resource limits** (``setrlimit``, inherited by every process inside):
   CPU seconds, address space, processes, the size of any file written, no
   core dumps; and the grader reads at most ``Limits.output_bytes`` of what
@@ -32,7 +46,8 @@ Without ``bwrap`` on the PATH, :func:`find_bwrap` raises
 :class:`SandboxUnavailable`; grading never falls back to running a
 submission unsandboxed unless asked to (``unsafe_no_sandbox``, the CLI's
 ``--unsafe-no-sandbox``: the same rlimits and process-group kill, but the
-instructor's user, files and network).
+instructor's user, files and network, and a kernel that is a plain child of
+the worker).
 
 Linux only (namespaces, ``/proc``).
 """

@@ -6,7 +6,8 @@ worker runs ``otter run`` (:func:`otter.run.main`, the same code as the
 command line) for each job it reads from standard input, one JSON object a
 line::
 
-    {"submission": PATH, "autograder": ZIP, "output_dir": DIR}
+    {"submission": PATH, "autograder": ZIP, "output_dir": DIR,
+     "timeout": SECONDS, "tests": {"q1": N, ...}, "isolate_kernel": true, "kernel_tmp_bytes": N}
 
 and answers each with one line on standard output, ``MARKER`` then JSON::
 
@@ -14,17 +15,37 @@ and answers each with one line on standard output, ``MARKER`` then JSON::
      "cells_raised": N, "processes_killed": N}       the tests' calls, and what went wrong in cells
     {"ok": false, "error": "..."}                    otter failed; why
 
+The worker is the Jupyter client; the student's code runs in the kernel.
+With ``isolate_kernel`` every kernel starts in a sandbox of its own, inside
+the worker's (:func:`workbench.grading.sandbox.kernel_command`, through
+``jupyter_client``'s kernel command line, whatever the notebook's kernel
+name): its own user and pid namespaces, no ``/proc``, none of the worker's
+files. The kernel cannot see or signal the worker, and the worker's answers
+go to a copy of its standard output that no other process holds (the
+kernel's standard output and error are the worker's standard error, which
+the grader does not read for answers).
+
 ``record`` is what the kernel wrote while otter ran the tests there: per
 test case, the calls of the notebook's functions with their arguments and
-results, as plain data (:mod:`workbench.grading.record`). The scores otter
-computes in the kernel are not sent: the referee
-(:mod:`workbench.grading.referee`) scores the record outside the sandbox.
+results, as plain data (:mod:`workbench.grading.record`), read from the one
+directory the kernel may write to that the worker reads (no symlink, no
+FIFO). It is the kernel's data, trusted for nothing: the referee
+(:mod:`workbench.grading.referee`) scores it outside the sandbox. The scores
+otter computes in the kernel are not sent, and the worker never unpickles
+anything the kernel made (otter's log server and its results pickle are cut
+off: :func:`_no_pickles_from_the_kernel`).
+
+``cells_stopped``, ``processes_killed`` and ``cell_errors`` are the worker's
+own observation (:mod:`workbench.grading.watch`): its clock, its kills, its
+listing of the kernel's processes; ``cells_raised`` counts the error outputs
+the kernel sent. Without ``isolate_kernel`` (``--unsafe-no-sandbox``) the
+kernel is a plain child of the worker, the same user: the same accounting
+runs, as trustworthy as that user.
 
 Everything else the worker and its kernels print goes to standard error.
-The grader owns the time limit: it kills the sandbox of a job that runs too
-long. Everything here runs beside the student's code and is trusted for
-nothing: the answer is only data, read as JSON with a size limit, never a
-file or a pickle the grader would load.
+The grader owns the notebook's wall-clock limit: it kills the sandbox of a
+job that runs too long. The answer is read by the grader as JSON with a
+size limit, never a file or a pickle it would load.
 """
 
 from __future__ import annotations
