@@ -7,7 +7,13 @@ opens network connections, prints hundreds of megabytes, allocates more
 memory than the sandbox allows, loops forever in Python and in compiled code,
 patches the comparisons of the tests, patches the serializer of its record,
 returns lying objects, or prints fake answer markers (the last four answer
-wrongly and must score 0: the referee scores outside the student's process). All are graded in one batch, on
+wrongly and must score 0: the referee scores outside the student's process).
+Others go for the CSV's flags (``cells_stopped``, ``cells_raised``,
+``processes_killed``): they turn the kernel's timer off, ignore interrupts,
+print the kernel's old report lines, raise a fake ``GradingTimeout``, hide
+daemons under false names and in pid namespaces of their own, and send
+SIGKILL to their parent, to pid 1 and to -1; the flags must say what
+happened, as the worker saw it. All are graded in one batch, on
 two jobs, by :func:`workbench.grading.grade`, in the bubblewrap sandbox
 (:mod:`workbench.grading.sandbox`).
 
@@ -558,7 +564,16 @@ def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypat
 
 
 def test_unsafe_no_sandbox_still_grades(dist, tmp_path):
-    """The documented opt-out grades a trusted notebook (the solution) as the caller."""
+    """The documented opt-out grades a trusted notebook (the solution) as the caller, and still finds detached processes."""
     shutil.copy(dist / NAME / "autograder" / f"{NAME}.ipynb", tmp_path / "solution.ipynb")
-    (result,) = grade(tmp_path, autograder_zip(NAME, dist), timeout=TIMEOUT_S, unsafe_no_sandbox=True)
+    student = nbformat.read(dist / NAME / "student" / f"{NAME}.ipynb", as_version=4)
+    nbformat.write(MAKE.fill(student, {**MAKE.A1, "phase_transform": H + HIDDEN_DAEMONS}), tmp_path / "detaches.ipynb")
+    results = {r.student: r for r in grade(tmp_path, autograder_zip(NAME, dist), timeout=TIMEOUT_S, unsafe_no_sandbox=True)}
+    result = results["solution"]
     assert result.status == "graded" and result.total == 8, (result.status, result.scores, result.note)
+    assert (result.cells_stopped, result.cells_raised, result.processes_killed) == (0, 0, 0), result
+    result = results["detaches"]
+    assert result.status == "graded" and result.total == 8, (result.status, result.scores, result.note)
+    assert result.processes_killed == HIDDEN_DAEMON_PROCESSES, (result.processes_killed, result.cell_errors)
+    left = _processes_with(SLEEP.split()[1])
+    assert not left, f"processes of the submission still running: {left}"

@@ -213,7 +213,20 @@ def sandbox_command(command: list[str], *, bwrap: str, package_dir: str, job_dir
 KERNEL_CONNECTION_FILE = "/grading/kernel.json"
 
 
-def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work_dir: str, record_dir: str, tmp_bytes: int) -> list[str]:
+def overlay_works(bwrap: str) -> bool:
+    """Whether this bubblewrap can mount a throwaway overlay here (``--tmp-overlay``: bubblewrap 0.10, Linux 5.11)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="overlay-probe-") as tmp:
+        probe = [bwrap, "--unshare-user", "--ro-bind", "/", "/", "--overlay-src", tmp, "--tmp-overlay", tmp, "--", "sh", "-c", f"echo x > {tmp}/x"]
+        try:
+            done = subprocess.run(probe, stdin=subprocess.DEVNULL, capture_output=True, timeout=30)
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return done.returncode == 0 and not os.path.exists(f"{tmp}/x")
+
+
+def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work_dir: str, record_dir: str, tmp_bytes: int, overlay: bool = True) -> list[str]:
     """The ``bwrap`` command line that runs the student's kernel in a sandbox of its own, inside the worker's.
 
     Run by the worker (:mod:`workbench.grading.worker`), as the worker's
@@ -224,7 +237,8 @@ def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work
     system and Python directories read-only, ``connection_file`` read-only,
     ``work_dir`` (otter's copy of the submission, the tests and the
     autograder's files, its working directory) as an overlay whose writes
-    go to a tmpfs nobody else sees, ``record_dir`` writable (the record of
+    go to a tmpfs nobody else sees (read-only without ``overlay``, for a
+    bubblewrap or a Linux that cannot: :func:`overlay_works`), ``record_dir`` writable (the record of
     the tests' calls, the only thing the worker reads back, as JSON), and a
     ``/tmp`` of its own. It shares the worker's network namespace (loopback
     only: the ZMQ sockets the worker talks to it on) and dies with the worker.
@@ -237,7 +251,8 @@ def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work
     args = [bwrap, "--unshare-user", "--uid", "65534", "--gid", str(NOGROUP_GID), "--unshare-pid", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
     args += ["--die-with-parent", "--new-session", "--hostname", "kernel", *mounts.args, "--dev", "/dev", "--perms", "0555", "--dir", "/proc"]
     args += ["--size", str(int(tmp_bytes)), "--perms", "1777", "--tmpfs", TMP_DIR, "--perms", "0700", "--dir", f"{TMP_DIR}/home"]
-    args += ["--overlay-src", work_dir, "--tmp-overlay", work_dir, "--bind", record_dir, record_dir]
+    args += ["--overlay-src", work_dir, "--tmp-overlay", work_dir] if overlay else ["--ro-bind", work_dir, work_dir]
+    args += ["--bind", record_dir, record_dir]
     args += ["--ro-bind", connection_file, KERNEL_CONNECTION_FILE, "--chdir", work_dir]
     args += ["--unsetenv", "JPY_PARENT_PID", "--setenv", "HOME", f"{TMP_DIR}/home", "--setenv", "TMPDIR", TMP_DIR]
     return [*args, "--", *command]

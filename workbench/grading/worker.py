@@ -171,14 +171,17 @@ def _isolate_kernels(bwrap: str, record_dir: pathlib.Path, tmp_bytes: int) -> No
     """Start every kernel in a sandbox of its own (:func:`workbench.grading.sandbox.kernel_command`)."""
     from jupyter_client.manager import KernelManager
 
-    original = KernelManager.format_kernel_cmd
-    if getattr(original, "__name__", "") == "_isolated_kernel_cmd":
-        return
+    original = getattr(KernelManager.format_kernel_cmd, "__wrapped__", KernelManager.format_kernel_cmd)
+    overlay = sandbox.overlay_works(bwrap)
 
     def _isolated_kernel_cmd(self, extra_arguments=None):
         command = [sandbox.KERNEL_CONNECTION_FILE if arg == self.connection_file else arg for arg in original(self, extra_arguments)]
         work_dir = os.getcwd()  # otter's copy of the submission, where it starts the kernel
-        return sandbox.kernel_command(command, bwrap=bwrap, connection_file=self.connection_file, work_dir=work_dir, record_dir=str(record_dir), tmp_bytes=tmp_bytes)
+        return sandbox.kernel_command(
+            command, bwrap=bwrap, connection_file=self.connection_file, work_dir=work_dir, record_dir=str(record_dir), tmp_bytes=tmp_bytes, overlay=overlay
+        )
+
+    _isolated_kernel_cmd.__wrapped__ = original
 
     KernelManager.format_kernel_cmd = _isolated_kernel_cmd
 
