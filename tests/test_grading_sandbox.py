@@ -29,6 +29,7 @@ import os
 import pathlib
 import shutil
 import socket
+import sys
 import threading
 import time
 import uuid
@@ -561,6 +562,75 @@ def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypat
     assert cli.main(["grade", str(tmp_path), "--assignment", NAME, "--autograder", str(tmp_path / "autograder.zip")]) == 2
     err = capsys.readouterr().err
     assert "bwrap not found" in err and "--unsafe-no-sandbox" in err, err
+
+
+KERNEL_PROBE = """
+import json, os, sys
+seen = {"proc": sorted(os.listdir("/proc")) if os.path.isdir("/proc") else None, "uid": os.getuid(), "ppid": os.getppid()}
+seen["signalable"] = []
+for pid in range(1, 2000):
+    try:
+        os.kill(pid, 0)
+        seen["signalable"].append(pid)
+    except OSError:
+        pass
+seen["fds"] = []
+for fd in range(1024):
+    try:
+        os.fstat(fd)
+        seen["fds"].append(fd)
+    except OSError:
+        pass
+work = sys.argv[1]
+try:
+    with open(os.path.join(work, "written-by-the-kernel"), "w") as f:
+        f.write("x")
+    seen["work"] = "written"
+except OSError as err:
+    seen["work"] = type(err).__name__
+with open(os.path.join(sys.argv[2], "record.jsonl"), "w") as f:
+    f.write("{}")
+print(json.dumps(seen))
+"""
+
+WORKER_SIDE = """
+import json, os, subprocess, sys, tempfile
+from workbench.grading import sandbox
+answers = os.dup(1)  # what the worker answers on: a copy of its standard output, not inherited
+work, record = tempfile.mkdtemp(dir="/tmp"), tempfile.mkdtemp(dir="/tmp")
+connection = os.path.join(tempfile.mkdtemp(dir="/tmp"), "kernel.json")
+open(connection, "w").write("{}")
+for overlay in (True, False):
+    command = sandbox.kernel_command([sys.executable, "-c", sys.argv[1], work, record], bwrap="bwrap", connection_file=connection,
+                                     work_dir=work, record_dir=record, tmp_bytes=1 << 26, overlay=overlay)
+    done = subprocess.run(command, capture_output=True, text=True, timeout=60)
+    seen = json.loads(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else {"failed": done.stderr}
+    seen["outside"] = {"work": sorted(os.listdir(work)), "record": sorted(os.listdir(record)), "worker_pid": os.getpid(), "answers_fd": answers}
+    os.write(answers, (json.dumps(seen) + "\\n").encode())
+"""
+
+
+def test_the_kernel_cannot_reach_the_worker(tmp_path):
+    """The kernel's own sandbox, nested in the worker's: no /proc, no process but its own to signal, no inherited descriptor."""
+    import json
+
+    from workbench.grading import sandbox
+
+    os.chmod(tmp_path, 0o755)
+    limits = Limits(cpu_seconds=60)
+    command = sandbox.sandbox_command([sys.executable, "-c", WORKER_SIDE, KERNEL_PROBE], bwrap=find_bwrap(), package_dir=str(ROOT / "workbench"), job_dir=str(tmp_path), env=sandbox.sandbox_env(), limits=limits)
+    finished = sandbox.run(command, b"", 60, limits)
+    assert finished.state == "exited" and finished.returncode == 0, finished
+    with_overlay, read_only = (json.loads(line) for line in finished.stdout.decode().splitlines())
+    for seen in (with_overlay, read_only):
+        assert "failed" not in seen, seen
+        assert seen["proc"] in (None, []), f"the kernel sees processes in /proc: {seen['proc']}"
+        assert set(seen["signalable"]) <= {1, 2}, f"the kernel can signal more than its own init (1) and itself (2): {seen}"
+        assert seen["ppid"] == 1, seen  # bubblewrap's init, in the kernel's own pid namespace
+        assert seen["fds"] == [0, 1, 2], f"the kernel holds descriptors beyond its standard streams: {seen['fds']}"
+        assert seen["outside"]["record"] == ["record.jsonl"], seen
+    assert with_overlay["work"] == "written" and with_overlay["outside"]["work"] == [], f"the overlay's writes must stay inside: {with_overlay}"
+    assert read_only["work"] in ("OSError", "PermissionError") and read_only["outside"]["work"] == [], read_only
 
 
 def test_unsafe_no_sandbox_still_grades(dist, tmp_path):

@@ -277,10 +277,7 @@ class Watch:
                     pass
         report.seconds = time.monotonic() - start
         if not report.restarted:
-            try:
-                result = task.result()
-            except DeadKernelError:
-                raise
+            result = task.result()  # a kernel that died by itself (os._exit, a crash) ends the notebook: DeadKernelError
             report.left_running = self.processes.kill_others()
         else:
             result = cell
