@@ -12,8 +12,11 @@ scores and one feedback file per student. The sandbox bounds what a
 submission can do; the score is computed outside it: only a JSON record of
 the tests' calls of the student's functions leaves the sandbox, and a
 referee process that runs no student code computes the reference values
-and compares (:mod:`workbench.grading.referee`). See
-``lessons/assignments/README.md``.
+and compares (:mod:`workbench.grading.referee`). The student's kernel runs
+in a second sandbox inside the first, out of reach of the worker that
+drives it, which times the cells and counts the kernel's processes itself
+(:mod:`workbench.grading.watch`): the CSV's stopped cells and killed
+processes are what happened. See ``lessons/assignments/README.md``.
 
 Nothing here is imported by the physics modules; otter is imported only when
 a command needs it.

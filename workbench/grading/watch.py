@@ -20,11 +20,15 @@ observation, not what the kernel says:
   finished, interrupts the kernel (``SIGINT``), and if it has not finished
   :data:`GRACE_S` later (the timer and the interrupt were disabled, or a
   loop in compiled code holds the interpreter), kills the kernel and every
-  process in its sandbox and starts a new kernel. The cells after it then
-  run in that new kernel, which has run only the grading set-up cells
-  again: whatever the cells before had defined is gone, so the questions
-  that need it fail (their tests are run again there, and the last run of a
-  test is the one scored).
+  process in its sandbox and starts a new kernel. In that kernel the
+  grading set-up cells and the cells before the stopped one (all but those
+  stopped) are run again, quietly (their outputs and errors are not kept or
+  counted again, the processes they leave are killed and counted); then
+  the cells after it run there. What the stopped cell itself defined is
+  lost, so the questions that need it fail (their tests run again in the
+  new kernel, and the last run of a test is the one scored). A cell run
+  again that does not finish in its budget ends the replay: the kernel is
+  replaced once more, with the set-up cells only.
 * **cells_stopped** counts the student's cells the worker had to act on,
   and those that ended in a ``GradingTimeout`` after running at least
   ``timeout`` seconds by the worker's clock (the kernel's friendly stop). A
