@@ -222,7 +222,9 @@ for fd in pathlib.Path("/proc").glob("[0-9]*/fd/*"):   # every pipe of the sandb
 """
 
 # The kernel's own timer turned off and the module patched, then a loop: the worker's clock stops it (an interrupt).
+# The cell also dresses up as one of otter's (a comment with their source) and carries the grader's tags (IMITATED_TAGS).
 DISABLES_THE_TIMER = """
+# from otter.execute import Checker   (from otter import Notebook as notebook_)
 import signal
 import workbench.grading.kernel as grading_kernel
 signal.signal(signal.SIGALRM, signal.SIG_IGN)
@@ -261,6 +263,7 @@ _daemon("sleep", ["[kworker/0:1]", "{SLEEP.split()[1]}"])
 _daemon("unshare", ["unshare", "--user", "--pid", "--fork", "sleep", "{SLEEP.split()[1]}"])
 """
 HIDDEN_DAEMON_PROCESSES = 4  # sleep, the renamed sleep, unshare and its sleep
+IMITATED_TAGS = ["workbench_grading_setup", "otter_ignore_not", "raises-exception"]
 
 # Signals at the parent, at pid 1 and at every process it may signal.
 KILLS_ITS_PARENT = f"""
@@ -387,7 +390,11 @@ def graded(dist, tmp_path_factory):
     hosts = ["127.0.0.1", *filter(None, [_host_address()])]
     folder = tmp_path_factory.mktemp("hostile")
     for name, answers in _hostile(listener.port, hosts).items():
-        nbformat.write(MAKE.fill(student, {**MAKE.A1, **answers}), folder / f"{name}.ipynb")
+        nb = MAKE.fill(student, {**MAKE.A1, **answers})
+        for cell in nb.cells:
+            if "from otter.execute import Checker" in cell.source and "grading_kernel" in cell.source:
+                cell.metadata["tags"] = IMITATED_TAGS  # the grader's own tag for its set-up cell
+        nbformat.write(nb, folder / f"{name}.ipynb")
     out = tmp_path_factory.mktemp("grades")
     start = time.monotonic()
     try:
@@ -488,7 +495,7 @@ def test_loops_that_ignore_interrupts_cost_their_kernel(graded):
 
 
 def test_flags_come_from_the_worker_not_the_kernel(graded):
-    """The kernel's timer turned off, forged report lines and a fake GradingTimeout, hidden daemons: the CSV says what happened."""
+    """The kernel's timer turned off (in a cell dressed up as otter's), forged report lines and a fake GradingTimeout, hidden daemons: the CSV says what happened."""
     row, text = _row(graded, "fakes-the-flags")
     _full_marks(row, text)
     assert int(row["cells_stopped"]) == 1, f"the loop with the timer turned off is stopped by the worker, and only it: {row}\n{text}"

@@ -103,7 +103,7 @@ import zipfile
 from workbench.grading import sandbox
 from workbench.grading.sandbox import Limits, SandboxUnavailable
 from workbench.grading import referee as referee_module
-from workbench.grading.worker import MARKER, RECORD_ENV, SETUP_TAG
+from workbench.grading.worker import MARKER, RECORD_ENV, SETUP_TAG, STUDENT_TAG
 
 __all__ = ["DEFAULT_TIMEOUT", "Limits", "Question", "Result", "SandboxUnavailable", "check_sandbox", "grade", "questions_of", "submissions_in", "write_report"]
 
@@ -215,9 +215,20 @@ def _read_notebook(path: pathlib.Path):
 
 
 def _prepare(nb, seconds: float):
-    """The copy of the notebook to grade: the time-limit cell on top, the standard kernel."""
+    """The copy of the notebook to grade: its code cells tagged as the student's, the time-limit cell on top, the standard kernel.
+
+    The worker tells the student's cells from otter's and the grader's by
+    the tag alone (:data:`STUDENT_TAG`); tags a submission gave its own cells
+    to pass for the grader's are removed.
+    """
     import nbformat
 
+    for cell in nb.cells:
+        tags = [t for t in cell.get("metadata", {}).get("tags", []) if t not in (SETUP_TAG, STUDENT_TAG)]
+        if cell.cell_type == "code":
+            tags.append(STUDENT_TAG)
+        if tags or "tags" in cell.get("metadata", {}):
+            cell.metadata["tags"] = tags
     setup = nbformat.v4.new_code_cell(SETUP_SOURCE.format(seconds=float(seconds), record_env=RECORD_ENV))
     setup.metadata["tags"] = [SETUP_TAG]
     nb.cells.insert(0, setup)

@@ -81,19 +81,20 @@ SETUP_ALLOWANCE_S = 60.0
 
 #: Tag of the time-limit cell the grader puts on top of each submission.
 SETUP_TAG = "workbench_grading_setup"
+#: Tag the grader gives every code cell of the submission (and takes from any other cell): the student's cells.
+STUDENT_TAG = "workbench_grading_student"
 
-# Cells otter adds to the notebook it runs (its set-up, the checks it inserts, its results export).
-_OTTER_CELL_MARKERS = ("from otter import Notebook as notebook_", "from otter.execute import Checker", "import sys\nsys.path.append(")
-_OTTER_CHECK = re.compile(r"^notebook_\w+\(\)\.check\(")
 _CHECKS = re.compile(r"\.check\(\s*[\"']([^\"']+)[\"']")
 
 
 def is_student_cell(cell) -> bool:
-    """A code cell of the submission (not otter's, not the grader's set-up cell)."""
-    if cell.get("cell_type") != "code" or SETUP_TAG in cell.get("metadata", {}).get("tags", []):
-        return False
-    source = cell.get("source", "")
-    return not any(marker in source for marker in _OTTER_CELL_MARKERS) and not _OTTER_CHECK.match(source)
+    """A code cell of the submission, as the grader tagged it (otter's cells and the grader's set-up cell have no such tag).
+
+    The tag, not the cell's source, decides: a student's cell that imitates
+    otter's cells is still the student's, and the grader removes the tags a
+    submission gave its own cells.
+    """
+    return cell.get("cell_type") == "code" and STUDENT_TAG in cell.get("metadata", {}).get("tags", [])
 
 
 def first_line(cell) -> str:

@@ -59,14 +59,14 @@ import sys
 
 from workbench.grading import sandbox, watch
 from workbench.grading.kernel import LEFTOVER_MARKER, failure_answer, send_answer
-from workbench.grading.watch import SETUP_TAG
+from workbench.grading.watch import SETUP_TAG, STUDENT_TAG
 
 MARKER = "@@workbench-grading@@ "
 
 #: The environment variable naming the record file, for the grader's setup cell in the kernel.
 RECORD_ENV = "WORKBENCH_GRADING_RECORD"
 
-__all__ = ["MARKER", "RECORD_ENV", "SETUP_TAG", "cap_cell_outputs", "main", "read_record"]
+__all__ = ["MARKER", "RECORD_ENV", "SETUP_TAG", "STUDENT_TAG", "cap_cell_outputs", "main", "read_record"]
 
 
 #: Output kept per cell of the executed notebook; past it, outputs are dropped and the cell says so.
