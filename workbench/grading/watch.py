@@ -71,10 +71,11 @@ import time
 
 from workbench.grading.kernel import command_line, descendants
 
-#: Seconds past a cell's budget before the worker acts (the kernel's own timer stops a loop at the budget).
+#: Seconds past a cell's budget before the worker acts (the kernel's own timer normally stops a loop first).
 MARGIN_S = 1.0
-#: Seconds a cell gets to finish after its processes were killed, and after the interrupt, before its kernel is killed.
+#: Seconds a cell gets to finish after its processes were killed, before the worker interrupts the kernel.
 SETTLE_S = 0.5
+#: Seconds a cell gets to finish after the interrupt, before the worker kills its kernel.
 GRACE_S = 3.0
 #: Extra seconds for the grading set-up cells (importing otter and the package in a fresh kernel).
 SETUP_ALLOWANCE_S = 60.0
@@ -151,7 +152,10 @@ class KernelProcesses:
             return None, set(), []
         if not self.isolated:
             return process.pid, {process.pid}, [p for p in descendants(os.getpid()) if p != process.pid]
-        depth = len(_nspid(os.getpid())) + 1
+        own_ns = _nspid(os.getpid())
+        if not own_ns:
+            raise RuntimeError("the kernel's processes cannot be told apart here: /proc/PID/status has no NSpid (Linux 4.1 or later)")
+        depth = len(own_ns) + 1
         own, kernel, others = {process.pid}, None, []
         for pid in descendants(process.pid):
             ns = _nspid(pid)
