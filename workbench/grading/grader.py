@@ -541,8 +541,11 @@ def grade(
         The assignment's name, for the feedback files.
     unsafe_no_sandbox : bool
         Run submissions without the sandbox, as the calling user with its
-        files and network (only the rlimits and the kill at the time limit
-        remain). For machines without bubblewrap, and trusted notebooks only.
+        files and network (only the rlimits, the per-cell limits and the kill
+        at the time limit remain). The kernel is then a plain child of the
+        worker, as that user, and could signal or trace it: the cell flags
+        are as trustworthy as the calling user. For machines without
+        bubblewrap, and trusted notebooks only.
     limits : Limits, optional
         The sandbox's resource limits; by default :class:`Limits` with
         ``cpu_seconds`` the notebook's wall-clock limit.
