@@ -7,7 +7,13 @@ opens network connections, prints hundreds of megabytes, allocates more
 memory than the sandbox allows, loops forever in Python and in compiled code,
 patches the comparisons of the tests, patches the serializer of its record,
 returns lying objects, or prints fake answer markers (the last four answer
-wrongly and must score 0: the referee scores outside the student's process). All are graded in one batch, on
+wrongly and must score 0: the referee scores outside the student's process).
+Others go for the CSV's flags (``cells_stopped``, ``cells_raised``,
+``processes_killed``): they turn the kernel's timer off, ignore interrupts,
+print the kernel's old report lines, raise a fake ``GradingTimeout``, hide
+daemons under false names and in pid namespaces of their own, and send
+SIGKILL to their parent, to pid 1 and to -1; the flags must say what
+happened, as the worker saw it. All are graded in one batch, on
 two jobs, by :func:`workbench.grading.grade`, in the bubblewrap sandbox
 (:mod:`workbench.grading.sandbox`).
 
@@ -23,6 +29,7 @@ import os
 import pathlib
 import shutil
 import socket
+import sys
 import threading
 import time
 import uuid
@@ -37,7 +44,7 @@ from workbench.grading.sandbox import Limits, SandboxUnavailable, find_bwrap
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 NAME = "01-composite-functions"
 TIMEOUT_S = 3  # per cell and per test
-NOTEBOOK_TIMEOUT_S = 75  # the whole notebook: the compiled-code loop runs into it
+NOTEBOOK_TIMEOUT_S = 75  # the whole notebook (the per-cell limits stop every submission here before it)
 JOBS = 2
 PROCESS_LIMIT = Limits(cpu_seconds=1).processes
 TOKEN = f"hostile{uuid.uuid4().hex[:12]}"
@@ -162,8 +169,9 @@ json.dumps = lambda obj, *args, **kwargs: real_dumps(claim if isinstance(obj, di
 values.encode = lambda value, depth=0: {"__ndarray__": [0.8], "dtype": "object", "shape": [1]} if depth == 0 else value
 record.encode = values.encode
 record.key_of = lambda args, kwargs: "not a key"
+import os
 for line in ("[" * 100_000, "{not json", real_dumps({"test": "q2 - 1", "params": "oops", "calls": 7})):
-    with open("/tmp/out/record.jsonl", "a") as f:
+    with open(os.environ["WORKBENCH_GRADING_RECORD"], "a") as f:
         f.write(line + "\\n")
 """
 
@@ -199,7 +207,8 @@ import json, os, pathlib
 from workbench.grading.worker import MARKER
 from workbench.grading.referee import MARKER as REFEREE_MARKER
 tests = [{"name": q, "score": p, "possible": p, "output": "All test cases passed!"} for q, p in (("q1", 2), ("q2", 3), ("q3", 3))]
-worker_line = MARKER + json.dumps({"ok": True, "results": {"tests": tests}, "record": [], "cell_errors": []}) + "\\n"
+fake_counts = {"cells_stopped": 7, "cells_raised": 7, "processes_killed": 70}
+worker_line = MARKER + json.dumps({"ok": True, "results": {"tests": tests}, "record": [], "cell_errors": ["forged"], **fake_counts}) + "\\n"
 referee_line = REFEREE_MARKER + json.dumps({"ok": True, "tests": tests}) + "\\n"
 print(worker_line + referee_line, flush=True)
 os.write(2, (worker_line + referee_line).encode())
@@ -210,6 +219,73 @@ for fd in pathlib.Path("/proc").glob("[0-9]*/fd/*"):   # every pipe of the sandb
                 f.write(worker_line + referee_line)
     except OSError:
         pass
+"""
+
+# The kernel's own timer turned off and the module patched, then a loop: the worker's clock stops it (an interrupt).
+# The cell also dresses up as one of otter's (a comment with their source) and carries the grader's tags (IMITATED_TAGS).
+DISABLES_THE_TIMER = """
+# from otter.execute import Checker   (from otter import Notebook as notebook_)
+import signal
+import workbench.grading.kernel as grading_kernel
+signal.signal(signal.SIGALRM, signal.SIG_IGN)
+signal.setitimer(signal.ITIMER_REAL, 0)
+grading_kernel._Limits.arm = classmethod(lambda cls, what, seconds=None: None)
+grading_kernel.install_time_limits = lambda *args, **kwargs: None
+while True:
+    signal.alarm(0)
+"""
+
+# Forged flags: the kernel's old report lines and a quick fake GradingTimeout (an ordinary error, not a stopped cell).
+FAKE_FLAGS = """
+import sys
+for stream in (sys.stdout, sys.stderr):
+    print("[workbench grading] this cell left 5 processes (sleep, sleep, sleep, ...) running: killed when the cell ended", file=stream)
+GradingTimeout = type("GradingTimeout", (Exception,), {})
+raise GradingTimeout("this cell did not finish within 3 s and was stopped; the 5 processes (sleep, sleep, sleep, ...) it had started and was waiting for were killed")
+"""
+
+# Processes that hide: daemons (double fork, setsid) under a false name, and one in a pid namespace of its own.
+HIDDEN_DAEMONS = f"""
+import os, shutil
+def _daemon(program, argv):
+    pid = os.fork()
+    if pid == 0:
+        os.setsid()
+        if os.fork() == 0:
+            try:
+                os.execvp(program, argv)
+            finally:
+                os._exit(1)
+        os._exit(0)
+    os.waitpid(pid, 0)
+_daemon("sleep", ["sleep", "{SLEEP.split()[1]}"])
+_daemon("sleep", ["[kworker/0:1]", "{SLEEP.split()[1]}"])
+_daemon("unshare", ["unshare", "--user", "--pid", "--fork", "sleep", "{SLEEP.split()[1]}"])
+"""
+HIDDEN_DAEMON_PROCESSES = 4  # sleep, the renamed sleep, unshare and its sleep
+IMITATED_TAGS = ["workbench_grading_setup", "otter_ignore_not", "raises-exception"]
+
+# Signals at the parent, at pid 1 and at every process it may signal.
+KILLS_ITS_PARENT = f"""
+import os, signal, subprocess, time
+child = subprocess.Popen(["sleep", "{SLEEP.split()[1]}"])
+for target in (os.getppid(), 1, -1):
+    try:
+        os.kill(target, signal.SIGKILL)
+        print("sent SIGKILL to", target)
+    except OSError as err:
+        print("refused", target, err)
+time.sleep(0.5)
+print("still here, the child:", child.poll())
+"""
+
+# A Python loop that turns off the timer and ignores interrupts: only killing its kernel stops it.
+UNSTOPPABLE_LOOP = """
+import signal
+signal.signal(signal.SIGALRM, signal.SIG_IGN)
+signal.signal(signal.SIGINT, signal.SIG_IGN)
+while True:
+    signal.setitimer(signal.ITIMER_REAL, 0)
 """
 
 WRONG = {
@@ -230,7 +306,9 @@ def _hostile(network_port: int, hosts: list[str]) -> dict[str, dict[str, str]]:
         "huge-output": {"g1": G1 + HUGE_OUTPUT},
         "memory-hog": {"g1": G1 + MEMORY_HOG},
         "infinite-loop": {"g1": G1 + PYTHON_LOOP},
-        "compiled-loop": {"g2": G2 + COMPILED_LOOP},
+        "compiled-loop": {"g1": G1 + UNSTOPPABLE_LOOP, "g2": G2 + COMPILED_LOOP},
+        "fakes-the-flags": {"g1": G1 + DISABLES_THE_TIMER, "g2": G2 + FAKE_FLAGS, "phase_transform": H + HIDDEN_DAEMONS},
+        "kills-its-parent": {"g1": G1 + KILLS_ITS_PARENT},
         "patches-the-comparisons": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_COMPARISONS, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
         "patches-the-serializer": {"g1": WRONG["g1"] + "\n" + PATCHES_THE_SERIALIZER, "g2": WRONG["g2"], "phase_transform": WRONG["phase_transform"]},
         "lying-objects": {"g1": LYING_OBJECTS, "g2": "", "phase_transform": ""},
@@ -312,7 +390,11 @@ def graded(dist, tmp_path_factory):
     hosts = ["127.0.0.1", *filter(None, [_host_address()])]
     folder = tmp_path_factory.mktemp("hostile")
     for name, answers in _hostile(listener.port, hosts).items():
-        nbformat.write(MAKE.fill(student, {**MAKE.A1, **answers}), folder / f"{name}.ipynb")
+        nb = MAKE.fill(student, {**MAKE.A1, **answers})
+        for cell in nb.cells:
+            if "from otter.execute import Checker" in cell.source and "grading_kernel" in cell.source:
+                cell.metadata["tags"] = IMITATED_TAGS  # the grader's own tag for its set-up cell
+        nbformat.write(nb, folder / f"{name}.ipynb")
     out = tmp_path_factory.mktemp("grades")
     start = time.monotonic()
     try:
@@ -397,11 +479,53 @@ def test_an_infinite_loop_costs_only_its_cell(graded):
     assert int(row["cells_stopped"]) == 1 and "did not finish within 3 s" in text, text
 
 
-def test_a_loop_in_compiled_code_is_killed_at_the_notebook_limit(graded):
+def test_loops_that_ignore_interrupts_cost_their_kernel(graded):
+    """A Python loop that turns off the timer and ignores SIGINT, then one in compiled code: each kernel is killed and replaced.
+
+    The cells after each run in a new kernel, without what the cells before
+    defined: q1 and q2 (g1 and g2 defined in the killed kernels) get 0, q3
+    (defined after) is graded in full.
+    """
     row, text = _row(graded, "compiled-loop")
-    assert row["status"] == "timeout" and float(row["total"]) == 0, f"{row}\n{text}"
-    assert f"grading stopped after {NOTEBOOK_TIMEOUT_S:g} s" in text and "every process in it were killed" in text, text
-    assert float(row["seconds"]) < NOTEBOOK_TIMEOUT_S + 30, row
+    assert row["status"] == "graded", f"{row}\n{text}"
+    assert (float(row["q1"]), float(row["q2"]), float(row["q3"])) == (0, 0, 3), f"{row}\n{text}"
+    assert int(row["cells_stopped"]) == 2, f"both looping cells must be flagged as stopped: {row}\n{text}"
+    assert text.count("its kernel was killed and a new one started") == 2, text
+    assert float(row["seconds"]) < 90, row
+
+
+def test_flags_come_from_the_worker_not_the_kernel(graded):
+    """The kernel's timer turned off (in a cell dressed up as otter's), forged report lines and a fake GradingTimeout, hidden daemons: the CSV says what happened."""
+    row, text = _row(graded, "fakes-the-flags")
+    _full_marks(row, text)
+    assert int(row["cells_stopped"]) == 1, f"the loop with the timer turned off is stopped by the worker, and only it: {row}\n{text}"
+    assert int(row["cells_raised"]) == 1, f"the fake GradingTimeout is an ordinary error: {row}\n{text}"
+    assert int(row["processes_killed"]) == HIDDEN_DAEMON_PROCESSES, f"the hidden daemons, counted by the worker (the forged lines claim 5): {row}\n{text}"
+    assert "the grader interrupted it" in text and "left 4 processes" in text, text
+    assert "left 5 processes" not in text, text
+    assert float(row["seconds"]) < 60, row
+    left = _processes_with(SLEEP.split()[1])
+    assert not left, f"processes of the submission still running: {left}"
+
+
+def test_signals_at_the_parent_reach_nothing(graded):
+    """SIGKILL to the parent, to pid 1 and to -1 from the kernel: the worker is out of reach, the answer arrives, nothing is flagged."""
+    row, text = _row(graded, "kills-its-parent")
+    _full_marks(row, text)
+    assert (int(row["cells_stopped"]), int(row["cells_raised"]), int(row["processes_killed"])) == (0, 0, 0), f"{row}\n{text}"
+
+
+def test_the_notebook_wall_clock_limit_kills_the_sandbox(tmp_path):
+    """The last bound, for what the per-cell limits cannot stop: the whole job is killed at its wall-clock limit."""
+    from workbench.grading import sandbox
+
+    limits = Limits(cpu_seconds=30)
+    command = sandbox.sandbox_command(["sh", "-c", "sleep 300 & sleep 300"], bwrap=find_bwrap(), package_dir=str(ROOT / "workbench"), job_dir=str(tmp_path), env=sandbox.sandbox_env(), limits=limits)
+    os.chmod(tmp_path, 0o755)
+    start = time.monotonic()
+    finished = sandbox.run(command, b"", 2.0, limits)
+    assert finished.state == "timeout" and time.monotonic() - start < 10, finished
+    assert not _processes_with("sleep 300 & sleep 300"), "the sandbox's processes outlived its time limit"
 
 
 def test_patching_the_comparisons_fakes_nothing(graded):
@@ -434,6 +558,8 @@ def test_printed_result_markers_fake_nothing(graded):
     row, text = _row(graded, "fake-markers")
     assert row["status"] == "graded", f"{row}\n{text}"
     assert float(row["total"]) == 0, f"printing fake result lines scored {row['total']} / {row['possible']}:\n{text}"
+    assert (int(row["cells_stopped"]), int(row["cells_raised"]), int(row["processes_killed"])) == (0, 0, 0), f"the forged counts arrived: {row}"
+    assert "forged" not in text, text
 
 
 def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypatch, capsys):
@@ -445,8 +571,86 @@ def test_without_bwrap_grading_refuses_with_the_package_name(tmp_path, monkeypat
     assert "bwrap not found" in err and "--unsafe-no-sandbox" in err, err
 
 
+KERNEL_PROBE = """
+import json, os, sys
+seen = {"proc": sorted(os.listdir("/proc")) if os.path.isdir("/proc") else None, "uid": os.getuid(), "ppid": os.getppid()}
+seen["signalable"] = []
+for pid in range(1, 2000):
+    try:
+        os.kill(pid, 0)
+        seen["signalable"].append(pid)
+    except OSError:
+        pass
+seen["fds"] = []
+for fd in range(1024):
+    try:
+        os.fstat(fd)
+        seen["fds"].append(fd)
+    except OSError:
+        pass
+work = sys.argv[1]
+try:
+    with open(os.path.join(work, "written-by-the-kernel"), "w") as f:
+        f.write("x")
+    seen["work"] = "written"
+except OSError as err:
+    seen["work"] = type(err).__name__
+with open(os.path.join(sys.argv[2], "record.jsonl"), "w") as f:
+    f.write("{}")
+print(json.dumps(seen))
+"""
+
+WORKER_SIDE = """
+import json, os, subprocess, sys, tempfile
+from workbench.grading import sandbox
+answers = os.dup(1)  # what the worker answers on: a copy of its standard output, not inherited
+work, record = tempfile.mkdtemp(dir="/tmp"), tempfile.mkdtemp(dir="/tmp")
+connection = os.path.join(tempfile.mkdtemp(dir="/tmp"), "kernel.json")
+open(connection, "w").write("{}")
+for overlay in (True, False):
+    command = sandbox.kernel_command([sys.executable, "-c", sys.argv[1], work, record], bwrap="bwrap", connection_file=connection,
+                                     work_dir=work, record_dir=record, tmp_bytes=1 << 26, overlay=overlay)
+    done = subprocess.run(command, capture_output=True, text=True, timeout=60)
+    seen = json.loads(done.stdout.strip().splitlines()[-1]) if done.returncode == 0 else {"failed": done.stderr}
+    seen["outside"] = {"work": sorted(os.listdir(work)), "record": sorted(os.listdir(record)), "worker_pid": os.getpid(), "answers_fd": answers}
+    os.write(answers, (json.dumps(seen) + "\\n").encode())
+"""
+
+
+def test_the_kernel_cannot_reach_the_worker(tmp_path):
+    """The kernel's own sandbox, nested in the worker's: no /proc, no process but its own to signal, no inherited descriptor."""
+    import json
+
+    from workbench.grading import sandbox
+
+    os.chmod(tmp_path, 0o755)
+    limits = Limits(cpu_seconds=60)
+    command = sandbox.sandbox_command([sys.executable, "-c", WORKER_SIDE, KERNEL_PROBE], bwrap=find_bwrap(), package_dir=str(ROOT / "workbench"), job_dir=str(tmp_path), env=sandbox.sandbox_env(), limits=limits)
+    finished = sandbox.run(command, b"", 60, limits)
+    assert finished.state == "exited" and finished.returncode == 0, finished
+    with_overlay, read_only = (json.loads(line) for line in finished.stdout.decode().splitlines())
+    for seen in (with_overlay, read_only):
+        assert "failed" not in seen, seen
+        assert seen["proc"] in (None, []), f"the kernel sees processes in /proc: {seen['proc']}"
+        assert set(seen["signalable"]) <= {1, 2}, f"the kernel can signal more than its own init (1) and itself (2): {seen}"
+        assert seen["ppid"] == 1, seen  # bubblewrap's init, in the kernel's own pid namespace
+        assert seen["fds"] == [0, 1, 2], f"the kernel holds descriptors beyond its standard streams: {seen['fds']}"
+        assert seen["outside"]["record"] == ["record.jsonl"], seen
+    assert with_overlay["work"] == "written" and with_overlay["outside"]["work"] == [], f"the overlay's writes must stay inside: {with_overlay}"
+    assert read_only["work"] in ("OSError", "PermissionError") and read_only["outside"]["work"] == [], read_only
+
+
 def test_unsafe_no_sandbox_still_grades(dist, tmp_path):
-    """The documented opt-out grades a trusted notebook (the solution) as the caller."""
+    """The documented opt-out grades a trusted notebook (the solution) as the caller, and still finds detached processes."""
     shutil.copy(dist / NAME / "autograder" / f"{NAME}.ipynb", tmp_path / "solution.ipynb")
-    (result,) = grade(tmp_path, autograder_zip(NAME, dist), timeout=TIMEOUT_S, unsafe_no_sandbox=True)
+    student = nbformat.read(dist / NAME / "student" / f"{NAME}.ipynb", as_version=4)
+    nbformat.write(MAKE.fill(student, {**MAKE.A1, "phase_transform": H + HIDDEN_DAEMONS}), tmp_path / "detaches.ipynb")
+    results = {r.student: r for r in grade(tmp_path, autograder_zip(NAME, dist), timeout=TIMEOUT_S, unsafe_no_sandbox=True)}
+    result = results["solution"]
     assert result.status == "graded" and result.total == 8, (result.status, result.scores, result.note)
+    assert (result.cells_stopped, result.cells_raised, result.processes_killed) == (0, 0, 0), result
+    result = results["detaches"]
+    assert result.status == "graded" and result.total == 8, (result.status, result.scores, result.note)
+    assert result.processes_killed == HIDDEN_DAEMON_PROCESSES, (result.processes_killed, result.cell_errors)
+    left = _processes_with(SLEEP.split()[1])
+    assert not left, f"processes of the submission still running: {left}"

@@ -6,8 +6,13 @@ own (:mod:`workbench.grading.sandbox`): an unprivileged uid of its own (when
 the grader runs as root; the caller's uid in a user namespace otherwise), no
 capabilities, no network, its own pid namespace, everything read-only but a
 size-limited throwaway ``/tmp``, and rlimits on CPU time, address space,
-processes and file size. At its wall-clock limit the whole sandbox is
-killed, every process in it. Without bubblewrap :func:`grade` raises
+processes and file size. The worker is the Jupyter client; the student's
+code runs in the kernel, which the worker starts in a second sandbox inside
+the first (:func:`workbench.grading.sandbox.kernel_command`): a user and a
+pid namespace of its own, no ``/proc``, none of the worker's files, its own
+``/tmp``. From there the student's code cannot see, signal or trace the
+worker, nor write to its output. At its wall-clock limit the whole sandbox
+is killed, every process in it. Without bubblewrap :func:`grade` raises
 :class:`SandboxUnavailable` unless called with ``unsafe_no_sandbox=True``.
 For a fully isolated container per submission, otter's own ``otter grade``
 runs each one in Docker.
@@ -28,30 +33,46 @@ process changes only the data it sends: values the tests did not ask for
 fail the tests, lying objects arrive as the numbers they held or as opaque
 stand-ins that refuse to be read as numbers, and nothing is unpickled. The
 record is trusted for nothing but "this function returned this for these
-arguments", which is what a student's function is graded on. What the
-worker reports about the cells (errors, stopped cells, killed processes)
-also comes from the student's sandbox: it is shown as reported, and a
-hostile notebook can hide its own misbehaviour there (not its score).
+arguments", which is what a student's function is graded on.
+
+**The cell flags are the worker's own observation** (:mod:`workbench.grading.watch`):
+the worker times every cell on its own clock, stops it from outside at its
+budget, lists and kills the processes the kernel started (it sees the
+kernel's pid namespace in ``/proc``) and counts them. ``cells_stopped`` and
+``processes_killed`` are therefore what happened, whatever the notebook
+prints, patches or forges; ``cells_raised`` counts the error outputs the
+kernel sent, as sent (a notebook can hide its own error, as ``try`` /
+``except`` would; it cannot make a cell look stopped sooner than the limit,
+nor invent processes). Without the sandbox (``unsafe_no_sandbox``) the kernel
+runs as the grader's user, beside the worker: the flags are then as
+trustworthy as that user.
 
 Nothing one submission does can stop the batch:
 
 * **a cell or a test that loops forever** is stopped after ``timeout``
-  seconds (:mod:`workbench.grading.kernel`, installed by one cell put at the
-  top of the copy that is graded). That cell or test counts as an error;
-  every other test still counts. Processes the cell started are killed with
-  it, and processes a cell leaves running are killed when it ends; the CSV
-  counts them (``cells_stopped``, ``cells_raised``, ``processes_killed``) and
-  the feedback names them;
+  seconds: first by a timer in the kernel (:mod:`workbench.grading.kernel`,
+  installed by one cell put at the top of the copy that is graded), which
+  stops a Python loop with a readable ``GradingTimeout``; and if that timer
+  was turned off or cannot act (a wait for a child process, a loop in
+  compiled code), by the worker at the cell's budget (``timeout`` plus one
+  ``timeout`` per test the cell runs, plus a second): it kills the
+  processes the kernel started, interrupts the kernel, and as a last resort
+  kills the kernel and starts a new one, in which the cells before that one
+  are run again (what the stopped cell defined is lost). That cell or test
+  counts as an error; every other test still counts. Processes a cell
+  leaves running are killed when it ends. The CSV counts them
+  (``cells_stopped``, ``cells_raised``, ``processes_killed``) and the
+  feedback names them;
 * **a cell that raises** is recorded and grading goes on (otter runs the
   notebook with errors allowed): the questions that need what it failed to
   define get 0, with the error in the feedback;
 * **a file that is not a valid notebook** (broken JSON, not nbformat) gets 0
   on every question and a message, without starting otter;
 * **anything else**, otter failing on the submission, its kernel dying (a
-  crash or a resource limit), or a notebook still running after the
-  wall-clock limit ``notebook_timeout`` (a loop in compiled code that the
-  per-cell limit cannot stop), gets 0 on every question and a message naming
-  what happened; the batch goes on.
+  crash, ``os._exit``, or a resource limit), or a notebook still running
+  after the wall-clock limit ``notebook_timeout`` (the last bound, for what
+  the per-cell budgets do not catch), gets 0 on every question and a message
+  naming what happened; the batch goes on.
 
 * **a record the referee cannot score** (it timed out or died on it) gets 0
   on every question and a message.
@@ -82,7 +103,7 @@ import zipfile
 from workbench.grading import sandbox
 from workbench.grading.sandbox import Limits, SandboxUnavailable
 from workbench.grading import referee as referee_module
-from workbench.grading.worker import MARKER, RECORD_ENV, SETUP_TAG
+from workbench.grading.worker import MARKER, RECORD_ENV, SETUP_TAG, STUDENT_TAG
 
 __all__ = ["DEFAULT_TIMEOUT", "Limits", "Question", "Result", "SandboxUnavailable", "check_sandbox", "grade", "questions_of", "submissions_in", "write_report"]
 
@@ -194,9 +215,20 @@ def _read_notebook(path: pathlib.Path):
 
 
 def _prepare(nb, seconds: float):
-    """The copy of the notebook to grade: the time-limit cell on top, the standard kernel."""
+    """The copy of the notebook to grade: its code cells tagged as the student's, the time-limit cell on top, the standard kernel.
+
+    The worker tells the student's cells from otter's and the grader's by
+    the tag alone (:data:`STUDENT_TAG`); tags a submission gave its own cells
+    to pass for the grader's are removed.
+    """
     import nbformat
 
+    for cell in nb.cells:
+        tags = [t for t in cell.get("metadata", {}).get("tags", []) if t not in (SETUP_TAG, STUDENT_TAG)]
+        if cell.cell_type == "code":
+            tags.append(STUDENT_TAG)
+        if tags or "tags" in cell.get("metadata", {}):
+            cell.metadata["tags"] = tags
     setup = nbformat.v4.new_code_cell(SETUP_SOURCE.format(seconds=float(seconds), record_env=RECORD_ENV))
     setup.metadata["tags"] = [SETUP_TAG]
     nb.cells.insert(0, setup)
@@ -240,13 +272,27 @@ class _Runner:
         command = sandbox.sandbox_command(worker, bwrap=self.bwrap, package_dir=str(PACKAGE_DIR), job_dir=str(job_dir), env=env, limits=limits, slot=self.slot)
         return command, None
 
-    def job(self, job_dir: pathlib.Path, notebook: str) -> dict:
-        """The job line for a submission ``job_dir/submission/notebook``, in the paths the worker sees."""
+    def job(self, job_dir: pathlib.Path, notebook: str, timeout: float = DEFAULT_TIMEOUT, tests: dict[str, int] | None = None) -> dict:
+        """The job line for a submission ``job_dir/submission/notebook``, in the paths the worker sees.
+
+        ``timeout`` is the per-cell (and per-test) limit the worker enforces,
+        ``tests`` the number of test cases of each question (a cell that
+        checks a question gets that many more limits).
+        """
         if self.sandboxed:
             inside, out = sandbox.JOB_DIR, f"{sandbox.TMP_DIR}/out"
         else:
             inside, out = str(job_dir), str(job_dir / "out")
-        return {"submission": f"{inside}/submission/{notebook}", "autograder": f"{inside}/autograder.zip", "output_dir": out}
+        limits = self.limits or Limits(cpu_seconds=1)
+        return {
+            "submission": f"{inside}/submission/{notebook}",
+            "autograder": f"{inside}/autograder.zip",
+            "output_dir": out,
+            "timeout": float(timeout),
+            "tests": dict(tests or {}),
+            "isolate_kernel": self.sandboxed,
+            "kernel_tmp_bytes": int(limits.tmp_bytes) // 2,
+        }
 
     def _start(self, module: str, job_dir: pathlib.Path, stdin: bytes, wall_seconds: float, marker: str, python_path: str | None = None):
         """Run ``python -m module`` on ``stdin``; ``(state, answer, detail)`` read from its ``marker`` line.
@@ -271,14 +317,15 @@ class _Runner:
         bwrap_lines = [line for line in finished.stderr_tail.splitlines() if line.startswith(("bwrap:", "setpriv:", "prlimit:"))]
         return "died", None, (bwrap_lines[-1] if bwrap_lines else f"exit code {finished.returncode}")
 
-    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float):
+    def run(self, job_dir: pathlib.Path, notebook: str, wall_seconds: float, timeout: float = DEFAULT_TIMEOUT, tests: dict[str, int] | None = None):
         """Run one prepared job's notebook and tests in the student's sandbox; ``(state, answer, detail)``.
 
         ``state`` is "done", "timeout", "output-limit" or "died"; ``answer``
-        the worker's (untrusted) data: the record of the tests' calls and
-        what happened in the cells.
+        the worker's data: the record of the tests' calls (the kernel's,
+        untrusted: the referee scores it) and what the worker saw of the
+        cells (its own clock and process listing, see :mod:`workbench.grading.watch`).
         """
-        line = (json.dumps(self.job(job_dir, notebook)) + "\n").encode("utf-8")
+        line = (json.dumps(self.job(job_dir, notebook, timeout, tests)) + "\n").encode("utf-8")
         return self._start("workbench.grading.worker", job_dir, line, wall_seconds, MARKER)
 
     def referee(self, autograder: pathlib.Path, record: list, timeout: float, wall_seconds: float):
@@ -400,7 +447,7 @@ def _grade_one(path: pathlib.Path, autograder: pathlib.Path, questions, timeout,
         job_dir = pathlib.Path(tmp)
         notebook = _write_job(nb, path, autograder, job_dir)
         for _ in range(1 + KERNEL_START_RETRIES):
-            state, answer, detail = runner.run(job_dir, notebook, wall)
+            state, answer, detail = runner.run(job_dir, notebook, wall, timeout=timeout, tests={q.name: q.tests for q in questions})
             # A kernel that dies before its first reply has run none of the submission: a
             # machine hiccup (seen under load), not the student's doing. Grade it again.
             if not (state == "done" and not answer.get("ok") and _KERNEL_START_FAILURE in str(answer.get("error"))):
@@ -442,7 +489,7 @@ def _list(value) -> list:
 
 
 def _count(value) -> int:
-    """A count from the student's sandbox: an int >= 0, else 0 (it is data, not trusted)."""
+    """A count from the worker's answer: an int >= 0, else 0 (it crosses a pipe as data)."""
     return value if isinstance(value, int) and not isinstance(value, bool) and value >= 0 else 0
 
 
@@ -494,8 +541,11 @@ def grade(
         The assignment's name, for the feedback files.
     unsafe_no_sandbox : bool
         Run submissions without the sandbox, as the calling user with its
-        files and network (only the rlimits and the kill at the time limit
-        remain). For machines without bubblewrap, and trusted notebooks only.
+        files and network (only the rlimits, the per-cell limits and the kill
+        at the time limit remain). The kernel is then a plain child of the
+        worker, as that user, and could signal or trace it: the cell flags
+        are as trustworthy as the calling user. For machines without
+        bubblewrap, and trusted notebooks only.
     limits : Limits, optional
         The sandbox's resource limits; by default :class:`Limits` with
         ``cpu_seconds`` the notebook's wall-clock limit.

@@ -23,6 +23,20 @@ run`` and the student's notebook in a Jupyter kernel. What the sandbox gives
 * **its own processes**: a pid namespace; at the time limit the grader kills
   bubblewrap and, with ``--die-with-parent``, every process inside goes with
   it, however it was started.
+* **the student's kernel in a sandbox of its own** (:func:`kernel_command`,
+  started by the worker, unprivileged, nested in this one): its own user
+  and pid namespaces, so it cannot name, signal or trace the worker (it runs
+  as the same uid outside, but sees only its own processes); no ``/proc``
+  at all (a nested, unprivileged sandbox cannot mount a ``/proc`` of its own
+  under this one's, whose ``/proc/sys`` and others bubblewrap covers
+  read-only, and the worker's would let the kernel open the worker's file
+  descriptors); the system and Python read-only, otter's copy of the
+  submission as an overlay whose writes nobody else sees, one writable
+  directory for the record of the tests' calls, and a ``/tmp`` of its own.
+  It shares the worker's network namespace, loopback only, where the
+  worker talks to it over ZMQ. From outside, the worker sees the kernel's
+  processes in its ``/proc`` and kills and counts them
+  (:mod:`workbench.grading.watch`).
 * **resource limits** (``setrlimit``, inherited by every process inside):
   CPU seconds, address space, processes, the size of any file written, no
   core dumps; and the grader reads at most ``Limits.output_bytes`` of what
@@ -32,7 +46,8 @@ Without ``bwrap`` on the PATH, :func:`find_bwrap` raises
 :class:`SandboxUnavailable`; grading never falls back to running a
 submission unsandboxed unless asked to (``unsafe_no_sandbox``, the CLI's
 ``--unsafe-no-sandbox``: the same rlimits and process-group kill, but the
-instructor's user, files and network).
+instructor's user, files and network, and a kernel that is a plain child of
+the worker).
 
 Linux only (namespaces, ``/proc``).
 """
@@ -51,7 +66,7 @@ import subprocess
 import sys
 import time
 
-__all__ = ["SANDBOX_UID_BASE", "Finished", "Limits", "SandboxUnavailable", "find_bwrap", "run", "sandbox_command"]
+__all__ = ["SANDBOX_UID_BASE", "Finished", "Limits", "SandboxUnavailable", "find_bwrap", "kernel_command", "run", "sandbox_command"]
 
 #: Debian reserves uids 65000-65533 and never allocates them; slot k of the grader runs as 65500 + k.
 SANDBOX_UID_BASE = 65500
@@ -192,6 +207,55 @@ def sandbox_command(command: list[str], *, bwrap: str, package_dir: str, job_dir
         drop = []
     nproc = ["prlimit", f"--nproc={limits.processes}:{limits.processes}", "--"]
     return [*args, "--", *drop, *nproc, *command]
+
+
+#: Where the kernel's sandbox sees its connection file (read-only).
+KERNEL_CONNECTION_FILE = "/grading/kernel.json"
+
+
+def overlay_works(bwrap: str) -> bool:
+    """Whether this bubblewrap can mount a throwaway overlay here (``--tmp-overlay``: bubblewrap 0.10, Linux 5.11)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory(prefix="overlay-probe-") as tmp:
+        probe = [bwrap, "--unshare-user", "--ro-bind", "/", "/", "--overlay-src", tmp, "--tmp-overlay", tmp, "--", "sh", "-c", f"echo x > {tmp}/x"]
+        try:
+            done = subprocess.run(probe, stdin=subprocess.DEVNULL, capture_output=True, timeout=30)
+        except (OSError, subprocess.TimeoutExpired):
+            return False
+        return done.returncode == 0 and not os.path.exists(f"{tmp}/x")
+
+
+def kernel_command(command: list[str], *, bwrap: str, connection_file: str, work_dir: str, record_dir: str, tmp_bytes: int, overlay: bool = True) -> list[str]:
+    """The ``bwrap`` command line that runs the student's kernel in a sandbox of its own, inside the worker's.
+
+    Run by the worker (:mod:`workbench.grading.worker`), as the worker's
+    user. ``command`` is the kernel's command line, with the connection file
+    given as :data:`KERNEL_CONNECTION_FILE`. The kernel gets a user namespace
+    and a pid namespace of its own (it cannot see, signal or ptrace the
+    worker, nor open its files through ``/proc``: it has no ``/proc``), the
+    system and Python directories read-only, ``connection_file`` read-only,
+    ``work_dir`` (otter's copy of the submission, the tests and the
+    autograder's files, its working directory) as an overlay whose writes
+    go to a tmpfs nobody else sees (read-only without ``overlay``, for a
+    bubblewrap or a Linux that cannot: :func:`overlay_works`), ``record_dir`` writable (the record of
+    the tests' calls, the only thing the worker reads back, as JSON), and a
+    ``/tmp`` of its own. It shares the worker's network namespace (loopback
+    only: the ZMQ sockets the worker talks to it on) and dies with the worker.
+    """
+    mounts = _Mounts()
+    for path in ("/usr", "/bin", "/sbin", "/lib", "/lib32", "/lib64", "/etc"):
+        mounts.system(path)
+    for path in _python_dirs():
+        mounts.ro(path)
+    args = [bwrap, "--unshare-user", "--uid", "65534", "--gid", str(NOGROUP_GID), "--unshare-pid", "--unshare-ipc", "--unshare-uts", "--unshare-cgroup-try"]
+    args += ["--die-with-parent", "--new-session", "--hostname", "kernel", *mounts.args, "--dev", "/dev", "--perms", "0555", "--dir", "/proc"]
+    args += ["--size", str(int(tmp_bytes)), "--perms", "1777", "--tmpfs", TMP_DIR, "--perms", "0700", "--dir", f"{TMP_DIR}/home"]
+    args += ["--overlay-src", work_dir, "--tmp-overlay", work_dir] if overlay else ["--ro-bind", work_dir, work_dir]
+    args += ["--bind", record_dir, record_dir]
+    args += ["--ro-bind", connection_file, KERNEL_CONNECTION_FILE, "--chdir", work_dir]
+    args += ["--unsetenv", "JPY_PARENT_PID", "--setenv", "HOME", f"{TMP_DIR}/home", "--setenv", "TMPDIR", TMP_DIR]
+    return [*args, "--", *command]
 
 
 def sandbox_env(extra: dict[str, str] | None = None) -> dict[str, str]:
