@@ -54,6 +54,7 @@ is rebuilt.
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 import hashlib
 import json
@@ -66,6 +67,7 @@ import shutil
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 import warnings
 from functools import lru_cache
@@ -84,6 +86,7 @@ __all__ = [
     "SimulationDiverged",
     "Stepper",
     "CompiledFunction",
+    "NativeFunction",
     "cache_directory",
     "compile_function",
     "compile_rollout",
@@ -294,6 +297,7 @@ def compile_function(
     flags=DEFAULT_FLAGS,
     cache_dir=None,
     timeout: float = 600.0,
+    extra_sources=(),
 ) -> CompiledFunction:
     """Compile any CasADi Function with the system C compiler, through the rollout libraries' cache.
 
@@ -304,7 +308,8 @@ def compile_function(
     the library and the compiled function (made a C identifier); ``mode`` is
     ``"auto"`` (the interpreter, with a :class:`CompilationWarning`, if
     compiling fails), ``"compiled"`` (or :class:`CompilationError`) or
-    ``"interpreted"``.
+    ``"interpreted"``. ``extra_sources`` as for :func:`compile_rollout`
+    (a function that calls the C feather kernel links it in).
     """
     if mode not in ("auto", "compiled", "interpreted"):
         raise ParameterError("mode", mode, '"auto", "compiled" or "interpreted"')
@@ -316,13 +321,89 @@ def compile_function(
     inputs = function.mx_in()
     named = _ca.Function(c_name, inputs, function.call(inputs), function.name_in(), function.name_out())
     try:
-        compiled, lib, hit, seconds = _compiled(named, c_name, cache_key, compiler, tuple(flags), cache_dir, timeout)
+        extra = tuple((str(src), tuple(fl), tuple(libs)) for src, fl, libs in extra_sources)
+        compiled, lib, hit, seconds = _compiled(named, c_name, cache_key, compiler, tuple(flags), cache_dir, timeout, extra)
     except _BuildFailed as e:
         if mode == "compiled":
             raise CompilationError(f"could not compile {c_name!r}: {e}") from None
         warnings.warn(f"{c_name}: running CasADi's interpreter (slower): {e}", CompilationWarning, stacklevel=2)
         return CompiledFunction(function, "interpreted", fallback_reason=str(e))
     return CompiledFunction(compiled, "compiled", library=lib, cache_hit=hit, compile_seconds=seconds)
+
+
+class NativeFunction:
+    """A compiled library's function called straight through :mod:`ctypes`: the GIL is released while it runs.
+
+    CasADi's ``Function.__call__`` and its ``FunctionBuffer`` keep the GIL
+    for the whole evaluation (measured: two threads running compiled
+    rollouts through the buffer take twice the wall time of one), so
+    threads calling them take turns. ``ctypes`` releases the GIL around a
+    foreign call, so two threads calling a :class:`NativeFunction` run on
+    two cores: the exact speculative annealing (:mod:`workbench.anneal`)
+    evaluates its candidates at once. Each thread has its own work arrays
+    (the generated code keeps no other state), so calls are thread-safe.
+
+    ``f(*inputs)`` takes one array_like per input (its nonzeros, column-major,
+    as :class:`_caller`) and returns one new 1-D numpy array per output.
+    """
+
+    def __init__(self, compiled: CompiledFunction):
+        if compiled.mode != "compiled" or compiled.library is None:
+            raise ParameterError("compiled", compiled.mode, "a CompiledFunction in compiled mode (a shared library)")
+        f = compiled.function
+        self.name = f.name()
+        self.library = Path(compiled.library)
+        lib = ctypes.CDLL(str(self.library))
+        self._lib = lib  # keeps the library loaded
+        real_p, int_p = ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_longlong)
+        if getattr(lib, f"{self.name}_casadi_int_size")() != ctypes.sizeof(ctypes.c_longlong):
+            raise ParameterError("casadi_int", "not a long long", "CasADi's default integer type")
+        self._eval = getattr(lib, self.name)
+        self._eval.argtypes = [ctypes.c_void_p, ctypes.c_void_p, int_p, real_p, ctypes.c_int]
+        self._eval.restype = ctypes.c_int
+        sizes = [ctypes.c_longlong() for _ in range(4)]
+        getattr(lib, f"{self.name}_work")(*[ctypes.byref(v) for v in sizes])
+        self._sizes = tuple(int(v.value) for v in sizes)  # sz_arg, sz_res, sz_iw, sz_w
+        getattr(lib, f"{self.name}_incref")()
+        self.nnz_in = tuple(f.nnz_in(i) for i in range(f.n_in()))
+        self.nnz_out = tuple(f.nnz_out(i) for i in range(f.n_out()))
+        self._checkout = getattr(lib, f"{self.name}_checkout")
+        self._local = threading.local()
+
+    def _work(self):
+        """This thread's pointer and work arrays (made on its first call)."""
+        work = getattr(self._local, "work", None)
+        if work is None:
+            sz_arg, sz_res, sz_iw, sz_w = self._sizes
+            iw, w = _numpy.zeros(max(sz_iw, 1), dtype=_numpy.int64), _numpy.zeros(max(sz_w, 1))
+            work = self._local.work = (
+                (ctypes.c_void_p * max(sz_arg, 1))(),
+                (ctypes.c_void_p * max(sz_res, 1))(),
+                (iw, w),  # kept alive with the pointers below
+                iw.ctypes.data_as(ctypes.POINTER(ctypes.c_longlong)),
+                w.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
+                int(self._checkout()),
+            )
+        return work
+
+    def __call__(self, *inputs):
+        if len(inputs) != len(self.nnz_in):
+            raise ParameterError("inputs", len(inputs), f"{len(self.nnz_in)} arrays")
+        arg, res, _, iw, w, mem = self._work()
+        kept = []
+        for i, (a, nnz) in enumerate(zip(inputs, self.nnz_in)):
+            a = _numpy.ascontiguousarray(a, dtype=float).reshape(-1)
+            if a.size != nnz:
+                raise ParameterError(f"input {i} size", a.size, f"{nnz} nonzeros")
+            kept.append(a)
+            arg[i] = a.ctypes.data
+        outputs = [_numpy.empty(nnz) for nnz in self.nnz_out]
+        for i, r in enumerate(outputs):
+            res[i] = r.ctypes.data
+        status = self._eval(arg, res, iw, w, mem)
+        if status:
+            raise RuntimeError(f"{self.name} returned {status}")
+        return outputs
 
 
 # --- the driver ---------------------------------------------------------------------------

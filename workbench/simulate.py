@@ -74,7 +74,7 @@ import casadi as _ca
 import numpy as _numpy
 
 from workbench import np
-from workbench.compiled import Stepper, compile_rollout, rollout
+from workbench.compiled import DEFAULT_FLAGS, Stepper, compile_rollout, rollout
 from workbench.dynamics import GRAVITY, configuration_derivative, forward_dynamics, forward_kinematics, integrate_configuration
 from workbench.errors import CompilationError, ParameterError, SimulationDiverged
 from workbench.model import BirdModel, bird_model
@@ -471,6 +471,9 @@ class Simulator:
         self.mode = mode
         self.stepper: Stepper | None = None
         self.feather_kernel = "casadi"  #: which feather kernel the compiled step runs: "c" (workbench.feather_kernel) or "casadi"
+        #: How the stepper's library was built (``flags``, ``extra_sources``): a compiled Function calling ``stepper.step`` (the
+        #: candidate objective, workbench.optimize.shooting.CandidateModel) is built alike, so it runs the very same C.
+        self.step_build = {"flags": DEFAULT_FLAGS, "extra_sources": (), "cache_dir": cache_dir}
         name = f"bird_{self.bird.name}_{integrator}_{'spd' if stable_pd else 'pd'}"
         if mode in ("auto", "compiled") and feather_kernel in ("auto", "c") and isinstance(feathers, FeatherModel):
             try:
@@ -488,10 +491,12 @@ class Simulator:
     def _c_kernel_stepper(self, chunk, name, cache_dir):
         """The compiled step with the hand-written feather kernel linked in (:mod:`workbench.feather_kernel`)."""
         aero, sources = self.feathers.c_kernel_function(cache_dir)
-        return compile_rollout(
+        stepper = compile_rollout(
             self.casadi_step(feathers_function=aero), chunk, name + "_ck", cache_key=self.cache_key, mode="compiled", dt=self.dt,
             cache_dir=cache_dir, extra_sources=sources, flags=C_KERNEL_STEP_FLAGS,
         )  # fmt: skip
+        self.step_build = {"flags": C_KERNEL_STEP_FLAGS, "extra_sources": sources, "cache_dir": cache_dir}
+        return stepper
 
     def __repr__(self):
         return f"Simulator({self.bird.name!r}, {self.integrator}, stable_pd={self.stable_pd}, dt={self.dt:g}, mode={self.mode!r})"

@@ -53,8 +53,10 @@ result, bit for bit, as an uninterrupted run with the same seed.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import hashlib
 import json
+import logging
 import math
 import os
 import time
@@ -66,7 +68,7 @@ import numpy as _numpy
 from workbench import results
 from workbench.anneal import STEP, TEMPERATURE_SCALE
 from workbench.birds import Bird, ObjectiveWeights, load_bird
-from workbench.errors import ParameterError, SimulationDiverged, WorkbenchError
+from workbench.errors import CompilationError, ParameterError, SimulationDiverged, WorkbenchError
 from workbench.objective import TERMS, evaluate
 from workbench.optimize import Annealing, make_optimizer
 from workbench.path import FlightPath, Scenario, desired_orientation, load_scenario, merging_path
@@ -93,6 +95,8 @@ __all__ = [
     "initial_flight_state",
     "pennycuick_frequency",
 ]
+
+log = logging.getLogger(__name__)
 
 _CHECKPOINT = "checkpoint.npz"
 #: Version of the checkpoint's layout (part of its fingerprint). Still 1: the optimizer's fields of a beat
@@ -643,6 +647,7 @@ class BeatProblem:
     forward: _numpy.ndarray | None = None  #: facing to keep on vertical path stretches (Appendix B)
     weights: ObjectiveWeights | None = None  #: the objective's weights (``SynthesisSettings.objective_weights``); None: the bird file's
     power_weight: float = 0.0  #: w_P of :meth:`power_term` in :meth:`objective` (``SynthesisSettings.power_weight``)
+    compiled_objective: bool = True  #: judge candidates in one compiled call where the simulator is compiled (:meth:`objective`)
 
     @property
     def objective_weights(self) -> ObjectiveWeights:
@@ -724,7 +729,42 @@ class BeatProblem:
 
         ``terms`` are §5.1's six; the power term (:meth:`power_term`) joins
         only the total, and only with a :attr:`power_weight`.
+
+        Where the simulator is compiled (and :attr:`compiled_objective`,
+        and no :attr:`power_weight`) the candidate is judged in one
+        compiled call, Python nowhere between its vector and its E: the
+        rollout, the path look-up and the six terms in C
+        (:class:`workbench.optimize.shooting.CandidateModel`), the GIL
+        released, so the speculative annealing's threads run at once. It
+        equals :meth:`python_objective`, the reference, to ~1e-12 (the path
+        look-up's accuracy, :mod:`workbench.path_window`; the tests hold it
+        to 1e-9). Otherwise, and for a candidate whose steps exceed the
+        compiled horizon, :meth:`python_objective`.
         """
+        judge = self._candidate_objective
+        if judge is not None:
+            value = judge(vector)
+            if value is not None:
+                return value
+        return self.python_objective(vector)
+
+    @functools.cached_property
+    def _candidate_objective(self):
+        """The compiled judge of this beat (:class:`workbench.optimize.shooting.CandidateObjective`), or None where it does not apply."""
+        sim = self.simulator
+        if not self.compiled_objective or self.power_weight or sim.stepper is None or sim.stepper.mode != "compiled":
+            return None
+        from workbench.optimize import shooting
+
+        try:
+            model = shooting.candidate_model(sim, self.symmetric, shooting.horizon_for(self))
+            return shooting.CandidateObjective(model, self)
+        except (CompilationError, ParameterError) as e:  # no compiler, or a window with more spline pieces than the graph holds
+            log.info("beat at t = %.3f s judged in Python: %s", self.t_s, e)
+            return None
+
+    def python_objective(self, vector):
+        """:meth:`objective` in Python: :meth:`simulate` (the compiled or numpy step), :meth:`evaluate` and :meth:`power_term`; the reference."""
         try:
             traj = self.simulate(vector) if self.power_weight else None
             ev = self.evaluate(vector, trajectory=traj)

@@ -46,13 +46,14 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import threading
 import time
 from typing import ClassVar
 
 import casadi as _ca
 import numpy as _numpy
 
-from workbench.compiled import CompiledFunction, compile_function
+from workbench.compiled import CompiledFunction, NativeFunction, compile_function
 from workbench.errors import ParameterError
 from workbench.objective import TWIST_DOFS, Smoothing, beat_phase_at, smooth_ramp, upstroke_indicator, window_terms
 from workbench.path import desired_orientation_from_frame, facing_fallback
@@ -63,7 +64,10 @@ from workbench.spatial import quat_to_rotation
 from workbench.state import StateLayout
 from workbench.wingbeat import CONTROLLED_DOFS, WingbeatParams, targets
 
-__all__ = ["CODE_VERSION", "Parameters", "BeatModel", "beat_model", "horizon_for", "steps_for", "segment_bounds", "BeatEvaluator"]
+__all__ = [
+    "CODE_VERSION", "CANDIDATE_VERSION", "Parameters", "BeatModel", "beat_model", "CandidateModel", "candidate_model", "CandidateObjective",
+    "horizon_for", "steps_for", "segment_bounds", "BeatEvaluator",
+]  # fmt: skip
 
 #: Part of the libraries' cache key: bump it when the graph below changes meaning.
 CODE_VERSION = "shooting-1"
@@ -192,10 +196,11 @@ class BeatModel:
         self.build_seconds = time.perf_counter() - started
         tag = f"{'sym' if self.symmetric else 'asym'}_{self.horizon}" + (f"_ms{self.segments}" if self.segments > 1 else "")
         key = "|".join([CODE_VERSION, simulator.cache_key, tag, str(pieces), str(samples)])
-        self.compiled: dict[str, CompiledFunction] = {
-            name: compile_function(fn, f"beat_{simulator.bird.name}_{tag}_{name}", key, mode) for name, fn in functions.items()
-        }
-        self.value, self.gradient = self.compiled["value"], self.compiled["gradient"]
+        self.compiled: dict[str, CompiledFunction] = {name: self._compile(fn, tag, name, key, mode) for name, fn in functions.items()}
+        self.value, self.gradient = self.compiled["value"], self.compiled.get("gradient")
+
+    def _compile(self, function, tag, name, key, mode) -> CompiledFunction:
+        return compile_function(function, f"beat_{self.simulator.bird.name}_{tag}_{name}", key, mode)
 
     def functions(self) -> dict:
         """The CasADi Functions to compile, by name."""
@@ -255,8 +260,23 @@ class BeatModel:
         return _ca.horzcat(*Xs), _ca.horzcat(*Ys), _ca.vertcat(*times), _ca.vertcat(*starts), beat, p, h
 
     def rollout_objective(self, u, P, rollout):
+        """``(E, E_exact, terms_exact)`` of a :meth:`rollout`: the smooth or the exact E (by ``P``), and the exact one with its terms."""
         f = self._fields(P)
-        X, Y, times, t_steps, beat, p, h = rollout
+        h = rollout[6]
+        (E_exact, terms_exact), (E_smooth, _) = self.window_objective(P, rollout, f["n"] * h, f["wind_end"], (None, Smoothing(f["sharpness"])))
+        return _ca.if_else(f["smooth"], E_smooth, E_exact), E_exact, terms_exact
+
+    def window_objective(self, P, rollout, duration, wind_end, smoothings):
+        """``[(E, terms (6, 1)) for each of smoothings]``: §5.1's six terms of a rollout and their weighted sum.
+
+        ``rollout`` as :meth:`rollout` returns it (its last entry unused);
+        ``duration`` the window's ``t1 - t0``; ``wind_end`` the air velocity
+        at the last step (Appendix B's airspeed); a smoothing of ``None`` is
+        the exact E. The path look-up is :meth:`PathWindow.closest` of the
+        window in ``P``, the terms :func:`workbench.objective.window_terms`.
+        """
+        f = self._fields(P)
+        X, Y, times, t_steps, beat, p, _ = rollout
         sim, L = self.simulator, self.simulator.layout
         x_start, x_end = X[:, 0], X[:, -1]
         q_end = x_end[L.QUATERNION]
@@ -266,7 +286,6 @@ class BeatModel:
         twist = [3 + TREE_DOFS.index(d) for d in TWIST_DOFS]
         torques = Y[twist, :].T
         backward = Y[N_Y - 1, :].T
-        duration = f["n"] * h
 
         # υ: the previous beat before T (the first beat: its own, started at T), the new beat after.
         previous, start_prev = p[0:N_BEAT], f["blend"][0]
@@ -278,9 +297,9 @@ class BeatModel:
         s1, point, tangent, curvature, speed = window.closest(x_end[L.POSITION])
         weights = f["weights"]
         out = []
-        for smoothing in (None, Smoothing(f["sharpness"])):
+        for smoothing in smoothings:
             ramp = (lambda x, sm=smoothing: smooth_ramp(x, sm)) if smoothing is not None else None
-            q_star = desired_orientation_from_frame(tangent, curvature, speed, speed_start, speed_end, duration, wind=f["wind_end"], fallback_heading=f["fallback"], ramp=ramp)
+            q_star = desired_orientation_from_frame(tangent, curvature, speed, speed_start, speed_end, duration, wind=wind_end, fallback_heading=f["fallback"], ramp=ramp)
             terms = window_terms(
                 times, x_end[L.POSITION], velocity_end, x_start[L.QUATERNION].T, q_end.T, omega, torques,
                 upstroke_indicator(phase, alpha, smoothing), backward, point, speed * tangent, q_star,
@@ -288,8 +307,7 @@ class BeatModel:
             )  # fmt: skip
             terms = _ca.vertcat(*terms)
             out.append((_ca.dot(weights, terms), terms))
-        (E_exact, terms_exact), (E_smooth, _) = out
-        return _ca.if_else(f["smooth"], E_smooth, E_exact), E_exact, terms_exact
+        return out
 
     # -- the numbers of one beat --------------------------------------------------------
 
@@ -328,6 +346,143 @@ class BeatModel:
             sharpness=smoothing.sharpness if smoothing is not None else 1.0,
             smooth=0.0 if smoothing is None else 1.0,
         )
+
+
+class CandidateModel(BeatModel):
+    """One annealing candidate's exact E in one compiled call: ``candidate(u, P) -> (E, terms (6))`` (§5.1, §5.2, §6).
+
+    What :meth:`workbench.synthesis.BeatProblem.objective` computes in
+    Python, as one C function of the candidate ``u`` and the beat's numbers
+    ``P`` (:class:`Parameters`, packed by :meth:`BeatModel.parameters`): the
+    wingbeat's packed schedule blended out of the previous beat (§4.3), the
+    first beat's start on its own pattern, the rollout, the path look-up
+    (:meth:`PathWindow.closest`) and the six terms with the exact,
+    non-smooth E (:meth:`BeatModel.window_objective`, the same graph the
+    gradient methods use). It differs from :class:`BeatModel` in its rollout,
+    which is the judge's own rather than a stretched one:
+
+    * the step is the simulator's compiled step (``simulator.stepper.step``,
+      the C feather kernel linked in, the same compiler flags), with its
+      built-in ``dt``, at the judge's times ``t_s + k dt``;
+    * the step count is the judge's ``n = round((T + u_T - t_s) / dt)``
+      (Python's rounding, ties to even), computed in the graph: of the
+      ``horizon`` gated steps the first ``n`` run and the rest are skipped by
+      ``Function.if_else`` (:mod:`workbench.compiled`'s chunks), keeping the
+      state and taking no time;
+    * divergence: a step whose start state has a non-finite entry or one
+      beyond the simulator's bound is skipped as well, so the bad state is
+      kept to the end, where it makes E and the terms ``inf`` exactly where
+      :meth:`Simulator.rollout` raises :class:`SimulationDiverged` (which
+      the Python objective turns into ``inf``);
+    * Appendix B's wind is the one at the last step, ``winds[:, n - 1]``.
+
+    ``native`` calls the library through :class:`workbench.compiled.NativeFunction`,
+    which releases the GIL: the speculative annealing's threads run at once.
+    Built by :func:`candidate_model` (once per simulator, symmetry and horizon).
+    """
+
+    def __init__(self, simulator, symmetric: bool, horizon: int, *, mode: str = "compiled", pieces: int = PIECES, samples: int = SAMPLES_PER_PIECE):
+        if simulator.stepper is None or simulator.stepper.mode != "compiled":
+            raise ParameterError("simulator", simulator, "a simulator whose step is compiled (the candidate objective calls it)")
+        super().__init__(simulator, symmetric, horizon, mode=mode, pieces=pieces, samples=samples)
+        self.native = NativeFunction(self.value) if self.value.mode == "compiled" else None
+
+    def _compile(self, function, tag, name, key, mode) -> CompiledFunction:
+        build = self.simulator.step_build
+        return compile_function(
+            function, f"candidate_{self.simulator.bird.name}_{tag}", "|".join([CANDIDATE_VERSION, key]), mode,
+            flags=build["flags"], extra_sources=build["extra_sources"], cache_dir=build["cache_dir"],
+        )  # fmt: skip
+
+    def functions(self) -> dict:
+        u = _ca.MX.sym("u", self.d)
+        P = _ca.MX.sym("P", self.layout.size)
+        rollout = self.rollout(u, P)
+        times, (n, diverged, winds) = rollout[2], rollout[6]
+        last = _ca.DM(list(range(self.horizon))) == n - 1
+        [(E, terms)] = self.window_objective(P, rollout, times[-1] - times[0], _ca.mtimes(winds, last), (None,))
+        E = _ca.if_else(diverged, _ca.inf, E)
+        terms = _ca.if_else(diverged, _ca.DM.inf(6, 1), terms)
+        return {"value": _ca.Function("candidate", [u, P], [E, terms], ["u", "P"], ["E", "terms"])}
+
+    def rollout(self, u, P, states=None):
+        """``(X (n_x, N + 1), Y (n_y, N), times (N + 1, 1), step starts (N, 1), beat, p, (n, diverged, winds (3, N)))``."""
+        f = self._fields(P)
+        sim, N = self.simulator, self.horizon
+        beat, p, x_start, _ = self.schedule(u, P)
+        dt = f["dt"]
+        n = _round_half_even(((f["T"] + beat.duration) - f["t_s"]) / dt)
+        k = _ca.DM(list(range(N))).T
+        t_steps = f["t_s"] + dt * k  # Simulator.rollout's times, t0 + dt k, to the bit
+        winds = _ca.reshape(f["winds"], 3, N)
+        bound = _ca.DM(_numpy.minimum(sim.bound, _numpy.finfo(float).max))  # |x| <= bound: finite and within the bound
+
+        x, pp, t, w, on = _ca.MX.sym("x", sim.n_x), _ca.MX.sym("p", N_P), _ca.MX.sym("t"), _ca.MX.sym("u", 3), _ca.MX.sym("on")
+        step = sim.stepper.step
+        x1, y = step(x, pp, t, w)
+        active = _ca.Function("candidate_step", [x, pp, t, w], [_ca.densify(x1), _ca.densify(y)])
+        idle = _ca.Function("candidate_idle", [x, pp, t, w], [x, _ca.MX.zeros(N_Y, 1)])
+        gated = _ca.Function.if_else("candidate_gated", active, idle)
+        ok = _ca.mmin(_ca.fabs(x) <= bound)
+        body = _ca.Function("candidate_body", [on, x, pp, t, w], gated(on * ok, x, pp, t, w))
+        X, Y = body.mapaccum("candidate_steps", N, [1], [0])(k < n, x_start, _ca.repmat(p, 1, N), t_steps, winds)
+        diverged = 1 - _ca.mmin(_ca.fabs(X[:, -1]) <= bound)
+        times = f["t_s"] + dt * _ca.fmin(_ca.DM(list(range(N + 1))), n)
+        return _ca.horzcat(x_start, X), Y, times, t_steps.T, beat, p, (n, diverged, winds)
+
+    def parameters_of(self, problem) -> _numpy.ndarray:
+        """``P`` of a :class:`workbench.synthesis.BeatProblem`: its numbers, the winds at every step of the horizon."""
+        return self.parameters(problem, n_steps=self.horizon, uT_ref=float(problem.x_start[problem.names.index("uT")]), smoothing=None)
+
+
+def _round_half_even(x):
+    """Python's ``round`` (ties to even) of a CasADi value ``x >= 0``, exactly: ``x - floor(x)`` is exact."""
+    whole = _ca.floor(x)
+    rest = x - whole
+    up = _ca.logic_or(rest > 0.5, _ca.logic_and(rest == 0.5, _ca.fmod(whole, 2) == 1))
+    return whole + up
+
+
+#: Part of the candidate libraries' cache key: bump it when :class:`CandidateModel`'s graph changes meaning.
+CANDIDATE_VERSION = "candidate-1"
+
+_CANDIDATES: dict = {}
+_CANDIDATES_LOCK = threading.Lock()
+
+
+def candidate_model(simulator, symmetric: bool, horizon: int) -> CandidateModel:
+    """The :class:`CandidateModel` of ``simulator``, built (compiled, or loaded from the disk cache) once per process; thread-safe."""
+    key = (id(simulator), simulator.cache_key, bool(symmetric), int(horizon))
+    with _CANDIDATES_LOCK:
+        model = _CANDIDATES.get(key)
+        if model is None or model.simulator is not simulator:
+            model = _CANDIDATES[key] = CandidateModel(simulator, symmetric, horizon)
+    return model
+
+
+class CandidateObjective:
+    """A beat problem's annealing objective through its :class:`CandidateModel`: ``(E, terms)`` of a candidate vector, or ``None``.
+
+    ``None`` where the compiled call does not apply and the caller judges
+    in Python: a candidate whose step count is outside ``1 ... horizon``.
+    """
+
+    def __init__(self, model: CandidateModel, problem):
+        self.model, self.problem = model, problem
+        self.P = model.parameters_of(problem)
+        self._T, self._t_s, self._dt = problem.T, problem.t_s, float(problem.simulator.dt)
+        self._uT = problem.names.index("uT")
+        self._call = model.native if model.native is not None else (lambda u, P: [_numpy.asarray(r, dtype=float).reshape(-1) for r in model.value.function(u, P)])
+
+    def __call__(self, vector):
+        u = _numpy.ascontiguousarray(vector, dtype=float).reshape(-1)
+        if u.size != self.model.d:
+            raise ParameterError("vector", u.size, f"{self.model.d} beat parameters")
+        n = int(round(float(self._T + float(u[self._uT]) - self._t_s) / self._dt))  # Simulator.rollout's step count
+        if not 1 <= n <= self.model.horizon:
+            return None
+        E, terms = self._call(u, self.P)
+        return float(E[0]), terms
 
 
 def segment_bounds(n_steps: int, segments: int) -> _numpy.ndarray:
