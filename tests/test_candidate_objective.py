@@ -98,6 +98,16 @@ def test_asymmetric_beats_of_a_turn(eagle_sim):
     assert_same_judgement(p, candidates(p, 4, seed=5))
 
 
+def test_the_power_term_joins_the_compiled_e(eagle_sim):
+    """SynthesisSettings.power_weight > 0: E + w_P P̄ / (m g U_max), P̄ the rollout's mean positive joint power, computed in the call."""
+    problem = synthesis.first_beat_problem(eagle_sim, "eagle-cruise", synthesis.SynthesisSettings(power_weight=10.0))
+    plain = dataclasses.replace(problem, power_weight=0.0)
+    vectors = candidates(problem, 4, seed=2)
+    assert_same_judgement(problem, vectors)
+    for v in vectors:
+        assert problem.objective(v)[0] > plain.objective(v)[0] + 0.1  # the power term counts (w_P P̄ / (m g U_max) ~ 1 here)
+
+
 def test_diverging_candidates_are_infinite_where_the_rollout_raises(eagle_sim):
     """A bound on the position 3.8 m ahead of the start: the faster, longer candidates cross it (SimulationDiverged), the rest not."""
     x0 = synthesis.first_beat_problem(eagle_sim, "eagle-cruise").x0
@@ -114,9 +124,9 @@ def test_diverging_candidates_are_infinite_where_the_rollout_raises(eagle_sim):
 def test_the_python_judge_remains_where_the_compiled_one_does_not_apply(eagle_sim):
     problem = synthesis.first_beat_problem(eagle_sim, "eagle-cruise")
     v = problem.x_start
-    for other in (dataclasses.replace(problem, power_weight=0.5), dataclasses.replace(problem, compiled_objective=False)):
-        assert other._candidate_objective is None
-        assert other.objective(v)[0] == other.python_objective(v)[0]
+    other = dataclasses.replace(problem, compiled_objective=False)
+    assert other._candidate_objective is None
+    assert other.objective(v)[0] == other.python_objective(v)[0]
     numpy_problem = synthesis.first_beat_problem(build("eagle", mode="numpy"), "eagle-cruise")
     assert numpy_problem._candidate_objective is None
     # A candidate longer than the compiled horizon goes to Python (here: its step count).

@@ -730,10 +730,10 @@ class BeatProblem:
         ``terms`` are §5.1's six; the power term (:meth:`power_term`) joins
         only the total, and only with a :attr:`power_weight`.
 
-        Where the simulator is compiled (and :attr:`compiled_objective`,
-        and no :attr:`power_weight`) the candidate is judged in one
-        compiled call, Python nowhere between its vector and its E: the
-        rollout, the path look-up and the six terms in C
+        Where the simulator is compiled (and :attr:`compiled_objective`)
+        the candidate is judged in one compiled call, Python nowhere between
+        its vector and its E: the rollout, the path look-up, the six terms
+        and the power term's mean power in C
         (:class:`workbench.optimize.shooting.CandidateModel`), the GIL
         released, so the speculative annealing's threads run at once. It
         equals :meth:`python_objective`, the reference, to ~1e-12 (the path
@@ -752,7 +752,7 @@ class BeatProblem:
     def _candidate_objective(self):
         """The compiled judge of this beat (:class:`workbench.optimize.shooting.CandidateObjective`), or None where it does not apply."""
         sim = self.simulator
-        if not self.compiled_objective or self.power_weight or sim.stepper is None or sim.stepper.mode != "compiled":
+        if not self.compiled_objective or sim.stepper is None or sim.stepper.mode != "compiled":
             return None
         from workbench.optimize import shooting
 

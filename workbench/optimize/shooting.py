@@ -403,7 +403,12 @@ class CandidateModel(BeatModel):
         [(E, terms)] = self.window_objective(P, rollout, times[-1] - times[0], _ca.mtimes(winds, last), (None,))
         E = _ca.if_else(diverged, _ca.inf, E)
         terms = _ca.if_else(diverged, _ca.DM.inf(6, 1), terms)
-        return {"value": _ca.Function("candidate", [u, P], [E, terms], ["u", "P"], ["E", "terms"])}
+        X, Y = rollout[0], rollout[1]
+        L = self.simulator.layout
+        # results.positive_joint_work: Σ_j max(τ_j q̇_j(k+1), 0) over each step (zero for the skipped ones), per second of the window.
+        work = _ca.sum1(_ca.fmax(Y[3 : 3 + len(TREE_DOFS), :] * X[L.JOINT_RATES, 1:], 0.0))
+        power = _ca.dot(work.T, times[1:] - times[:-1]) / (times[-1] - times[0])
+        return {"value": _ca.Function("candidate", [u, P], [E, terms, power], ["u", "P"], ["E", "terms", "power"])}
 
     def rollout(self, u, P, states=None):
         """``(X (n_x, N + 1), Y (n_y, N), times (N + 1, 1), step starts (N, 1), beat, p, (n, diverged, winds (3, N)))``."""
@@ -444,7 +449,7 @@ def _round_half_even(x):
 
 
 #: Part of the candidate libraries' cache key: bump it when :class:`CandidateModel`'s graph changes meaning.
-CANDIDATE_VERSION = "candidate-1"
+CANDIDATE_VERSION = "candidate-2"
 
 _CANDIDATES: dict = {}
 _CANDIDATES_LOCK = threading.Lock()
@@ -461,10 +466,13 @@ def candidate_model(simulator, symmetric: bool, horizon: int) -> CandidateModel:
 
 
 class CandidateObjective:
-    """A beat problem's annealing objective through its :class:`CandidateModel`: ``(E, terms)`` of a candidate vector, or ``None``.
+    """A beat problem's annealing objective through its :class:`CandidateModel`: ``(E + w_P power, terms)`` of a candidate vector, or ``None``.
 
-    ``None`` where the compiled call does not apply and the caller judges
-    in Python: a candidate whose step count is outside ``1 ... horizon``.
+    The power term is :meth:`BeatProblem.power_term`'s: the compiled call
+    returns the window's mean positive joint power ``P̄`` (W), divided here by
+    ``m g U_max``. ``None`` where the compiled call does not apply and the
+    caller judges in Python: a candidate whose step count is outside ``1 ...
+    horizon``.
     """
 
     def __init__(self, model: CandidateModel, problem):
@@ -472,6 +480,8 @@ class CandidateObjective:
         self.P = model.parameters_of(problem)
         self._T, self._t_s, self._dt = problem.T, problem.t_s, float(problem.simulator.dt)
         self._uT = problem.names.index("uT")
+        self._power_weight = float(problem.power_weight)
+        self._power_scale = problem.simulator.weight * float(_numpy.max(problem.scenario.path.speeds)) if self._power_weight else 1.0
         self._call = model.native if model.native is not None else (lambda u, P: [_numpy.asarray(r, dtype=float).reshape(-1) for r in model.value.function(u, P)])
 
     def __call__(self, vector):
@@ -481,8 +491,11 @@ class CandidateObjective:
         n = int(round(float(self._T + float(u[self._uT]) - self._t_s) / self._dt))  # Simulator.rollout's step count
         if not 1 <= n <= self.model.horizon:
             return None
-        E, terms = self._call(u, self.P)
-        return float(E[0]), terms
+        E, terms, power = self._call(u, self.P)
+        E = float(E[0])
+        if self._power_weight and math.isfinite(E):
+            E = E + self._power_weight * (float(power[0]) / self._power_scale)
+        return E, terms
 
 
 def segment_bounds(n_steps: int, segments: int) -> _numpy.ndarray:
