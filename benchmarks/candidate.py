@@ -10,7 +10,9 @@ rollout, path look-up and objective, :class:`CandidateModel`),
 then the objective and the path's spline look-ups in Python), and
 ``rollout_ms`` the compiled rollout alone (:meth:`BeatProblem.simulate`);
 all in CPU time of the calling thread per call (``time.thread_time``), the
-median of ``--repeats`` blocks of ``--calls`` calls. ``two_threads``: two
+least of ``--repeats`` blocks of ``--calls`` calls, the three kinds'
+blocks interleaved (``*_ms_median``: the median block; on a loaded
+machine the least is the steadier figure). ``two_threads``: two
 threads each making ``--calls`` calls, the process's CPU time over the wall
 time (near 2: both cores at work; near 1: the calls take turns, e.g. for the
 GIL) and the wall time against twice one thread's. The load average is
@@ -33,15 +35,18 @@ from workbench.simulate import build
 BIRDS = ("eagle", "raven", "sparrow")
 
 
-def _per_call(f, calls, repeats):
-    f()
-    blocks = []
+def _per_call(functions: dict, calls, repeats):
+    """CPU ms per call of each function: the least and the median of ``repeats`` blocks, the functions' blocks interleaved."""
+    for f in functions.values():
+        f()
+    blocks = {name: [] for name in functions}
     for _ in range(repeats):
-        cpu = time.thread_time()
-        for _ in range(calls):
-            f()
-        blocks.append((time.thread_time() - cpu) / calls)
-    return 1e3 * statistics.median(blocks)
+        for name, f in functions.items():
+            cpu = time.thread_time()
+            for _ in range(calls):
+                f()
+            blocks[name].append(1e3 * (time.thread_time() - cpu) / calls)
+    return {name: {"min": min(b), "median": statistics.median(b)} for name, b in blocks.items()}
 
 
 def _two_threads(f, calls):
@@ -69,10 +74,10 @@ def bird_figures(bird: str, calls: int, repeats: int) -> dict:
         "compiled_objective": compiled,
         "steps": int(round((problem.T + problem.beat(v).duration - problem.t_s) / sim.dt)),
         "load_average_start": list(os.getloadavg()),
-        "compiled_ms": _per_call(lambda: problem.objective(v), calls, repeats),
-        "python_ms": _per_call(lambda: problem.python_objective(v), calls, repeats),
-        "rollout_ms": _per_call(lambda: problem.simulate(v), calls, repeats),
     }
+    timed = _per_call({"compiled": lambda: problem.objective(v), "python": lambda: problem.python_objective(v), "rollout": lambda: problem.simulate(v)}, calls, repeats)
+    for name, figures in timed.items():
+        out[f"{name}_ms"], out[f"{name}_ms_median"] = figures["min"], figures["median"]
     out["two_threads_compiled"] = _two_threads(lambda: problem.objective(v), calls)
     out["two_threads_python"] = _two_threads(lambda: problem.python_objective(v), calls)
     out["load_average_end"] = list(os.getloadavg())
@@ -83,7 +88,7 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--birds", nargs="*", default=list(BIRDS))
     parser.add_argument("--calls", type=int, default=50)
-    parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--repeats", type=int, default=7)
     parser.add_argument("--json", action="store_true", help="print one JSON object")
     args = parser.parse_args(argv)
     rows = {b: bird_figures(b, args.calls, args.repeats) for b in args.birds}

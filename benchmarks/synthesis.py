@@ -66,6 +66,7 @@ def one_beat(bird: str, iterations: int) -> dict:
 def full_path(bird: str, iterations: int, workers: int = 2) -> dict:
     """Fly ``<bird>-full`` now: its summary's figures, wall and CPU time beside Table 2's optimization time."""
     sim = build(load_bird(bird))  # compiled (or found in the cache) before the clock starts
+    synthesis.first_beat_problem(sim, f"{bird}-full")._candidate_objective  # so is the candidate objective (CandidateModel)
     load = os.getloadavg()
     start, cpu = time.perf_counter(), time.process_time()
     r = synthesis.synthesize(bird, f"{bird}-full", iterations=iterations, workers=workers, simulator=sim)

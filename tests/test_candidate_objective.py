@@ -24,9 +24,9 @@ import pytest
 from workbench import synthesis
 from workbench.compiled import NativeFunction
 from workbench.optimize import shooting
-from workbench.path import merging_path
 from workbench.simulate import build
-from workbench.wingbeat import half_width_after
+
+from beats import next_beat
 
 #: The compiled E against the Python one: the same equations and the same compiled step, the path's closest
 #: point by PathWindow (~1e-12 of FlightPath.closest), numpy against C for the first beat's start pose.
@@ -46,20 +46,6 @@ def candidates(problem, count, seed=0, spread=0.1):
     out += [numpy.clip(problem.x_start + spread * rng.uniform(-1, 1, span.size) * span, problem.lower, problem.upper) for _ in range(count - 1)]
     out.append(problem.vector(uT=problem.upper[problem.names.index("uT")]))  # a bound: its step count from a clipped u_T
     return out
-
-
-def next_beat(p, beat):
-    """The beat after ``beat`` as the loop sets it up (§6): blended out of it, restarted at T - tb on the merging path."""
-    committed = p.commit(beat)
-    x0, t_s = committed.states[-1].copy(), float(committed.times[-1])
-    s_c = float(p.route.closest(x0[:3], s_hint=p.s_start, window=p.window))
-    lower = p.lower.copy()
-    i = p.names.index("uT")
-    lower[i] = max(lower[i], 2.0 * half_width_after(beat))
-    return dataclasses.replace(
-        p, path=merging_path(p.route, x0[:3], s_c), x0=x0, t_s=t_s, T=float(p.T + beat.duration), prev=beat, prev_start=float(p.T),
-        lower=lower, x_start=numpy.clip(beat.to_vector(p.symmetric), lower, p.upper), s_start=s_c, forward=numpy.asarray(p.route.tangent(s_c), dtype=float),
-    )  # fmt: skip
 
 
 def assert_same_judgement(problem, vectors):

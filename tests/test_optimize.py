@@ -7,7 +7,6 @@ symmetric, single shooting and two-segment multiple shooting.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import casadi
@@ -22,7 +21,8 @@ from workbench.optimize import shooting
 from workbench.path import desired_orientation, desired_orientation_from_frame, facing_fallback, load_scenario, merging_path
 from workbench.path_window import PathWindow
 from workbench.simulate import build
-from workbench.wingbeat import half_width_after
+
+from beats import next_beat
 
 #: Symbolic against numpy E on the judge's own steps: the same equations, evaluated by compiled C
 #: against numpy (other operation orders, libm against numpy's transcendental functions): rounding only.
@@ -42,18 +42,7 @@ def first_beat(eagle_sim):
 @pytest.fixture(scope="session")
 def second_beat(first_beat):
     """The beat after the first one's start beat, as the loop would set it up: blended out of it, restarted at T - tb."""
-    p = first_beat
-    beat = p.beat(p.x_start)
-    committed = p.commit(beat)
-    x0, t_s = committed.states[-1].copy(), float(committed.times[-1])
-    s_c = float(p.route.closest(x0[:3], s_hint=p.s_start, window=p.window))
-    lower = p.lower.copy()
-    i = p.names.index("uT")
-    lower[i] = max(lower[i], 2.0 * half_width_after(beat))
-    return dataclasses.replace(
-        p, path=merging_path(p.route, x0[:3], s_c), x0=x0, t_s=t_s, T=float(beat.duration), prev=beat, prev_start=0.0,
-        lower=lower, s_start=s_c, forward=numpy.asarray(p.route.tangent(s_c), dtype=float),
-    )  # fmt: skip
+    return next_beat(first_beat, first_beat.beat(first_beat.x_start))
 
 
 @pytest.fixture(scope="session")

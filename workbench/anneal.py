@@ -28,7 +28,11 @@ sequence of accepted points, and the result, are those of ``workers=1``; the
 speed-up is at most ``1 + (1 - acceptance rate)`` on two cores, less the part
 of each evaluation that runs Python and holds the GIL (the measured figures
 are in the README and ``benchmarks/synthesis.py``). Threads suffice: the
-compiled simulator releases the GIL while it runs.
+synthesis's objective (:meth:`workbench.synthesis.BeatProblem.objective`)
+judges a candidate in one compiled call made through ``ctypes``, which
+releases the GIL while it runs (:class:`workbench.compiled.NativeFunction`;
+CasADi's own ``Function`` calls and ``FunctionBuffer`` keep it, so two
+threads calling those take turns).
 """
 
 from __future__ import annotations
