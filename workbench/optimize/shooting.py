@@ -40,6 +40,14 @@ its blend, the step count and ``u_T0``, the winds, the judged path window,
 the facing fallback, the weights, and the smoothing. So one library per
 bird, symmetry and horizon serves every beat of every flight, and it is
 cached on disk (:func:`workbench.compiled.compile_function`).
+
+Annealing's candidate, compiled
+-------------------------------
+:class:`CandidateModel` is the same graph on the judge's own rollout
+(steps of exactly ``dt``, their count from u_T, divergence as ``inf``), with
+the exact E only: :meth:`workbench.synthesis.BeatProblem.objective` calls it
+once per candidate (§5.2), through ``ctypes`` with the GIL released
+(:class:`workbench.compiled.NativeFunction`).
 """
 
 from __future__ import annotations
@@ -349,7 +357,7 @@ class BeatModel:
 
 
 class CandidateModel(BeatModel):
-    """One annealing candidate's exact E in one compiled call: ``candidate(u, P) -> (E, terms (6))`` (§5.1, §5.2, §6).
+    """One annealing candidate's exact E in one compiled call: ``candidate(u, P) -> (E, terms (6), power)`` (§5.1, §5.2, §6).
 
     What :meth:`workbench.synthesis.BeatProblem.objective` computes in
     Python, as one C function of the candidate ``u`` and the beat's numbers
@@ -374,7 +382,18 @@ class CandidateModel(BeatModel):
       kept to the end, where it makes E and the terms ``inf`` exactly where
       :meth:`Simulator.rollout` raises :class:`SimulationDiverged` (which
       the Python objective turns into ``inf``);
-    * Appendix B's wind is the one at the last step, ``winds[:, n - 1]``.
+    * Appendix B's wind is the one at the last step, ``winds[:, n - 1]``;
+    * ``power``: the window's mean positive joint power (W), for
+      :meth:`BeatProblem.power_term` (:class:`CandidateObjective` scales it).
+
+    One difference is left, as in :class:`BeatModel`: where the desired
+    airspeed has no horizontal part (a vertical path, or a wind that
+    cancels it) and there is no previous facing, Appendix B's facing falls
+    back on the path's last non-vertical heading before ``s = 0`` (packed in
+    ``P``), the Python judge on the one before ``s1``
+    (:func:`workbench.path.facing_fallback`). The bundled scenarios never come
+    near it: their paths stay within 21° of horizontal, and their one wind
+    (eagle-gust's, sideways) is half the bird's speed.
 
     ``native`` calls the library through :class:`workbench.compiled.NativeFunction`,
     which releases the GIL: the speculative annealing's threads run at once.
