@@ -30,9 +30,9 @@ of each evaluation that runs Python and holds the GIL (the measured figures
 are in the README and ``benchmarks/synthesis.py``). Threads suffice: the
 synthesis's objective (:meth:`workbench.synthesis.BeatProblem.objective`)
 judges a candidate in one compiled call made through ``ctypes``, which
-releases the GIL while it runs (:class:`workbench.compiled.NativeFunction`;
-CasADi's own ``Function`` calls and ``FunctionBuffer`` keep it, so two
-threads calling those take turns).
+releases the GIL while it runs (:class:`workbench.compiled.NativeFunction`),
+so no Python holding the GIL is left between the threads' candidates
+(before, the Python objective and path look-ups were a third of each).
 """
 
 from __future__ import annotations

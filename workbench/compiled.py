@@ -334,14 +334,15 @@ def compile_function(
 class NativeFunction:
     """A compiled library's function called straight through :mod:`ctypes`: the GIL is released while it runs.
 
-    CasADi's ``Function.__call__`` and its ``FunctionBuffer`` keep the GIL
-    for the whole evaluation (measured: two threads running compiled
-    rollouts through the buffer take twice the wall time of one), so
-    threads calling them take turns. ``ctypes`` releases the GIL around a
-    foreign call, so two threads calling a :class:`NativeFunction` run on
-    two cores: the exact speculative annealing (:mod:`workbench.anneal`)
-    evaluates its candidates at once. Each thread has its own work arrays
-    (the generated code keeps no other state), so calls are thread-safe.
+    ``ctypes`` releases the GIL around a foreign call (a ``CDLL``
+    function), so two threads calling a :class:`NativeFunction` run on two
+    cores: the exact speculative annealing (:mod:`workbench.anneal`)
+    evaluates its candidates at once. (CasADi 3.8's ``Function`` calls and
+    ``FunctionBuffer`` release it too, measured: a Python thread kept
+    counting through them; here it is a property of this code rather
+    than of CasADi's build, and a call converts no ``DM``.) Each thread has
+    its own work arrays (the generated code keeps no other state), so calls
+    are thread-safe.
 
     ``f(*inputs)`` takes one array_like per input (its nonzeros, column-major,
     as :class:`_caller`) and returns one new 1-D numpy array per output.
