@@ -734,11 +734,13 @@ class BeatProblem:
         the candidate is judged in one compiled call, Python nowhere between
         its vector and its E: the rollout, the path look-up, the six terms
         and the power term's mean power in C
-        (:class:`workbench.optimize.shooting.CandidateModel`), the GIL
-        released, so the speculative annealing's threads run at once. It
-        equals :meth:`python_objective`, the reference, to ~1e-12 (the path
-        look-up's accuracy, :mod:`workbench.path_window`; the tests hold it
-        to 1e-9). Otherwise, and for a candidate whose steps exceed the
+        (:class:`workbench.optimize.shooting.CandidateModel`, §5.1), the GIL
+        released, so the speculative annealing's threads (§5.2,
+        :mod:`workbench.anneal`) run at once. It equals
+        :meth:`python_objective`, the reference, to rounding (measured: E
+        to 1e-15 relative; the path look-up, :mod:`workbench.path_window`,
+        is good to ~1e-12; the tests hold it to 1e-9), a diverged candidate
+        included. Otherwise, and for a candidate whose steps exceed the
         compiled horizon, :meth:`python_objective`.
         """
         judge = self._candidate_objective
