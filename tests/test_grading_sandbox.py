@@ -261,6 +261,8 @@ def _daemon(program, argv):
 _daemon("sleep", ["sleep", "{SLEEP.split()[1]}"])
 _daemon("sleep", ["[kworker/0:1]", "{SLEEP.split()[1]}"])
 _daemon("unshare", ["unshare", "--user", "--pid", "--fork", "sleep", "{SLEEP.split()[1]}"])
+import time
+time.sleep(0.5)  # let unshare fork its sleep before the cell ends: else the worker may kill unshare first, and there are only three
 """
 HIDDEN_DAEMON_PROCESSES = 4  # sleep, the renamed sleep, unshare and its sleep
 IMITATED_TAGS = ["workbench_grading_setup", "otter_ignore_not", "raises-exception"]
