@@ -245,7 +245,12 @@ def _kernel_stderr() -> str:
     """What a fresh kernel prints on standard error when nbclient starts it (as otter's export check does)."""
     if not _KERNEL_WARNING:
         code = "import nbformat, nbclient; nbclient.NotebookClient(nbformat.v4.new_notebook(cells=[nbformat.v4.new_code_cell('1')])).execute()"
-        done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+        for _ in range(3):
+            done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, check=True)
+            # A clean start: now and then ipykernel's shutdown races its own flush and prints a ZMQError
+            # traceback ("Socket operation on non-socket") after the warning; that start says nothing of the warning.
+            if "Traceback" not in done.stderr:
+                break
         _KERNEL_WARNING.append(done.stderr)
     return _KERNEL_WARNING[0]
 
