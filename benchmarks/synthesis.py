@@ -5,10 +5,13 @@
     python benchmarks/synthesis.py --full --json --no-beat   # only the full paths, one JSON object
     python benchmarks/synthesis.py --full --json --iterations 50 --birds eagle   # a short try
     python benchmarks/synthesis.py --shipped       # the full paths' figures from lessons/data/flights/
+    python benchmarks/synthesis.py --full --json --no-beat --time-step-multiple 2   # at twice Table 2's step
 
 Flags: ``--iterations N`` annealing iterations per beat (default 1000, as
 Table 2's runs; the speed-ups beside the paper mean something only then);
-``--birds`` which birds; ``--workers`` candidates at once in the full paths
+``--birds`` which birds; ``--time-step-multiple M`` the full paths'
+simulator steps at M times the bird file's step (default: the synthesis's,
+:data:`workbench.synthesis.TIME_STEP_MULTIPLE`); ``--workers`` candidates at once in the full paths
 (default 2, the synthesis's default); ``--no-beat`` skips the one-beat
 section; ``--json`` prints one JSON object instead of tables:
 ``{"load_average_start", "load_average_end", "cpus", "iterations",
@@ -63,16 +66,17 @@ def one_beat(bird: str, iterations: int) -> dict:
     }
 
 
-def full_path(bird: str, iterations: int, workers: int = 2) -> dict:
+def full_path(bird: str, iterations: int, workers: int = 2, time_step_multiple: float | None = None) -> dict:
     """Fly ``<bird>-full`` now: its summary's figures, wall and CPU time beside Table 2's optimization time."""
-    sim = build(load_bird(bird))  # compiled (or found in the cache) before the clock starts
+    settings = synthesis.SynthesisSettings(iterations=iterations, workers=workers, time_step_multiple=time_step_multiple)
+    sim = synthesis.synthesis_simulator(bird, settings)  # compiled (or found in the cache) before the clock starts
     synthesis.first_beat_problem(sim, f"{bird}-full")._candidate_objective  # so is the candidate objective (CandidateModel)
     load = os.getloadavg()
     start, cpu = time.perf_counter(), time.process_time()
-    r = synthesis.synthesize(bird, f"{bird}-full", iterations=iterations, workers=workers, simulator=sim)
+    r = synthesis.synthesize(bird, f"{bird}-full", settings, simulator=sim)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     row = _figures(r.summary(), wall)
-    row.update(iterations=iterations, workers=workers, cpu_time_s=cpu, cpu_per_wall=cpu / wall, load_average_start=list(load), load_average_end=list(os.getloadavg()))
+    row.update(iterations=iterations, workers=workers, time_step_s=sim.dt, time_step_multiple=r.settings.time_step_multiple, cpu_time_s=cpu, cpu_per_wall=cpu / wall, load_average_start=list(load), load_average_end=list(os.getloadavg()))
     return row
 
 
@@ -114,6 +118,7 @@ def main(argv=None) -> int:
     parser.add_argument("--shipped", action="store_true", help="print the shipped full paths' figures")
     parser.add_argument("--birds", nargs="*", default=list(BIRDS))
     parser.add_argument("--workers", type=int, default=2, help="candidates at once in the full paths (default 2)")
+    parser.add_argument("--time-step-multiple", type=float, default=None, help="the full paths' step, times the bird file's (default: the synthesis's)")
     parser.add_argument("--no-beat", action="store_true", help="skip the one-beat section")
     parser.add_argument("--json", action="store_true", help="print one JSON object instead of tables")
     args = parser.parse_args(argv)
@@ -130,7 +135,7 @@ def main(argv=None) -> int:
     if args.full:
         out["full"] = {}
         for b in args.birds:
-            out["full"][b] = full_path(b, args.iterations, args.workers)
+            out["full"][b] = full_path(b, args.iterations, args.workers, args.time_step_multiple)
         say(f"full paths (synthesized now, {args.iterations} iterations per beat):")
         if not args.json:
             _table([{k: v for k, v in r.items() if not k.startswith("load")} for r in out["full"].values()])

@@ -19,7 +19,6 @@ from pathlib import Path
 
 from workbench import synthesis
 from workbench.path import load_scenario
-from workbench.simulate import build
 
 ROOT = Path(__file__).resolve().parents[1]
 OUT = ROOT / "lessons" / "data" / "flights"
@@ -36,7 +35,7 @@ def main(argv=None) -> int:
     sims = {}
     for name in args.scenarios:
         scenario = load_scenario(name)
-        sim = sims.setdefault(scenario.bird, build(scenario.bird))
+        sim = sims.setdefault(scenario.bird, synthesis.synthesis_simulator(scenario.bird))  # the synthesis's default step
         work = ROOT / "results" / "shipping" / name
         started = time.perf_counter()
 

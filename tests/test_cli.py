@@ -403,6 +403,25 @@ def test_fly_takes_a_power_weight(tmp_path, capsys, monkeypatch):
     assert "--power-weight" in err and "stopped at the build" not in err
 
 
+def test_fly_time_step_multiple_builds_the_simulator_at_it(tmp_path, capsys, monkeypatch):
+    """--time-step-multiple M builds the simulator at M times the bird file's step; a multiple out of range is refused before any work."""
+    built = []
+
+    def record(bird, **options):
+        built.append(options.get("dt"))
+        return _stop_at_build(bird, **options)
+
+    monkeypatch.setattr("workbench.simulate.build", record)
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--time-step-multiple", "2", "--out", str(tmp_path / "a")]) == 2
+    assert "stopped at the build" in capsys.readouterr().err and built == [pytest.approx(0.002, rel=1e-15)]
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--out", str(tmp_path / "b")]) == 2
+    assert built[-1] == pytest.approx(0.001, rel=1e-15)  # the default: Table 2's step
+    capsys.readouterr()
+    assert cli.main(["fly", "eagle", "--path", "eagle-cruise", "--time-step-multiple", "4", "--out", str(tmp_path / "c")]) == 2
+    err = capsys.readouterr().err
+    assert "--time-step-multiple" in err and "stopped at the build" not in err and len(built) == 2
+
+
 def test_fly_extra_drag_builds_the_bird_with_it(tmp_path, capsys, monkeypatch):
     """--extra-drag hands the simulator the bird with Pennycuick's induced and body drag; without it, the paper's bird."""
     built = []

@@ -77,6 +77,16 @@ def test_values_lists_scalars_and_ranges(tmp_path):
     case = sweep.cases(spec)[-1]
     assert case.settings().seed == 4 and dict(case.settings().weights) == {"w_v": 0.3} and case.settings().workers == 1
     assert sweep.case_bird(case).extra_drag is not None and sweep.case_bird(sweep.cases(spec)[0]).extra_drag is None
+    assert case.settings().time_step_multiple is None  # not swept: the synthesis's default step
+
+
+def test_the_step_multiple_is_a_parameter_and_its_simulator_steps_at_it(tmp_path):
+    spec = sweep.load_spec(_spec(tmp_path, HEAD + "[parameters]\ntime_step_multiple = [1, 2]\niterations = 2\n"))
+    one, two = sweep.cases(spec)
+    assert one.settings().time_step_multiple == 1.0 and two.settings().time_step_multiple == 2.0
+    bird = sweep.case_bird(two)
+    assert sweep._simulator(bird, two.mode, two.settings()).dt == pytest.approx(2 * bird.time_step, rel=1e-15)
+    assert sweep._simulator(bird, one.mode, one.settings()).dt == bird.time_step
 
 
 @pytest.mark.parametrize(
@@ -98,6 +108,8 @@ def test_values_lists_scalars_and_ranges(tmp_path):
         ("[parameters]\nlift.x3_deg = [95]\n", "parameters.lift.x3_deg[0]", "in [-90, 90]"),
         ("[parameters]\nlift.x3_deg = [-10]\n", "parameters.lift.x3_deg", "increasing angle order"),  # below x2's -5 deg
         ("[parameters]\noptimizer = ['ipopt']\npower_weight = [10]\n", "parameters.power_weight", "annealing"),
+        ("[parameters]\ntime_step_multiple = [0, 2]\n", "parameters.time_step_multiple", "times the bird file's time step"),
+        ("[parameters]\ntime_step_multiple = [4]\n", "parameters.time_step_multiple[0]", "in [0, 3]"),
         ("[parameters]\nw_v = { start = 0, stop = 1e6, step = 1 }\nseed = [0, 1]\n", "parameters.w_v", "at most"),
         ("colour = 'red'\n", "colour", "a known key"),
     ],

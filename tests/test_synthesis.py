@@ -290,3 +290,33 @@ def test_weights_replace_the_bird_files_and_judge_every_beat(tmp_path, eagle_sim
     for bad, match in (({"w_q": 1.0}, "one of w_p"), ({"w_v": -1.0}, "weights.w_v"), ({"w_v": float("nan")}, "weights.w_v"), (3, "mapping")):
         with pytest.raises(synthesis.ParameterError, match=match):
             synthesis.SynthesisSettings(weights=bad)
+
+
+def test_time_step_multiple_builds_the_simulator_and_is_recorded(tmp_path, eagle_sim):
+    """SynthesisSettings.time_step_multiple: the built simulator steps at that times Table 2's dt; a given simulator must agree."""
+    bird = load_bird("eagle")
+    settings = synthesis.SynthesisSettings(iterations=3, seed=1, max_beats=1, time_step_multiple=2)
+    assert settings.time_step(bird) == pytest.approx(2 * bird.time_step, rel=1e-15)
+    assert synthesis.SynthesisSettings().time_step(bird) == bird.time_step * synthesis.TIME_STEP_MULTIPLE
+    sim = synthesis.synthesis_simulator(bird, settings)
+    assert sim.dt == pytest.approx(0.002, rel=1e-15)
+    run = synthesis.synthesize(bird, "eagle-cruise", settings, out=tmp_path, simulator=sim)
+    summary = run.summary()
+    assert summary["reference"]["time_step_s"] == pytest.approx(0.002, rel=1e-15)
+    assert summary["settings"]["time_step_multiple"] == 2.0 and run.settings.time_step_multiple == 2.0
+    steps = np.diff(run.trajectory.times)  # the committed flight really steps at 2 ms
+    assert len(steps) > 100 and steps == pytest.approx(0.002, rel=1e-9)
+    # Table 2's step needs no entry, so checkpoints written before the field resume; a given simulator names its own multiple
+    assert "time_step_multiple" not in synthesis.SynthesisSettings(time_step_multiple=1).fingerprint()
+    own = synthesis.synthesize("eagle", "eagle-cruise", iterations=2, max_beats=1, simulator=eagle_sim)
+    assert own.settings.time_step_multiple == 1.0
+    with pytest.raises(synthesis.ParameterError, match="simulator") as e:
+        synthesis.synthesize("eagle", "eagle-cruise", settings, simulator=eagle_sim)
+    assert "time_step_multiple = 2" in str(e.value)
+    with pytest.raises(synthesis.CheckpointError, match="settings|simulator"):  # another step is another flight
+        synthesis.synthesize(bird, "eagle-cruise", iterations=3, seed=1, max_beats=1, out=tmp_path, resume=True, simulator=eagle_sim)
+    with pytest.raises(synthesis.ParameterError, match="dt"):
+        synthesis.synthesis_simulator(bird, settings, dt=0.003)
+    for bad in (0, -1.0, 3.5, float("nan"), True, "2"):
+        with pytest.raises(synthesis.ParameterError, match="time_step_multiple"):
+            synthesis.SynthesisSettings(time_step_multiple=bad)

@@ -508,11 +508,14 @@ def fly_path(
     weights: dict | None = None,
     extra_drag: bool = False,
     power_weight: float = 0.0,
+    time_step_multiple: float | None = None,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
 
     ``extra_drag``: fly the bird with Pennycuick's induced and body drag
     (:meth:`Bird.with_extra_drag`) unless its file has an ``[extra_drag]`` table of its own.
+    ``time_step_multiple``: the simulator's step times the bird file's (None:
+    the synthesis's default, :data:`workbench.synthesis.TIME_STEP_MULTIPLE`).
     ``bird_name`` None: the bird the scenario is made for. ``out_dir`` None:
     ``results/<bird>/<scenario>``. A folder holding a previous run is refused
     unless ``resume`` (continue its checkpoint) or ``force`` (start afresh;
@@ -533,7 +536,7 @@ def fly_path(
             raise ParameterError(option, value, f"a whole number of {what} >= 1")
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise ParameterError("--slowdown", slowdown, "a positive factor")
-    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight)
+    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight, time_step_multiple)
     scenario = load_scenario(path_name)
     bird = load_bird(bird_name if bird_name is not None else scenario.bird)
     if extra_drag and bird.extra_drag is None:
@@ -549,7 +552,7 @@ def fly_path(
     return _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown)
 
 
-def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0):
+def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0, time_step_multiple=None):
     """The synthesis settings of the command line, checked (an unknown optimizer or option is exit 2)."""
     from workbench.errors import ParameterError
     from workbench.synthesis import SynthesisSettings
@@ -557,7 +560,7 @@ def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=
     try:
         return SynthesisSettings(
             iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {}, weights=weights or None,
-            power_weight=power_weight,
+            power_weight=power_weight, time_step_multiple=time_step_multiple,
         )
     except ParameterError as e:
         name = "weight" if e.parameter.startswith("weights") else e.parameter.replace("_", "-")
@@ -606,7 +609,7 @@ def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, 
     from workbench.viz import scene
     from workbench.viz import synthesis as synthesis_viz
 
-    sim = _build_simulator(bird)
+    sim = _build_simulator(bird, dt=settings.time_step(bird))
     doing = f"resuming {scenario.name} from the checkpoint in {out_dir}" if resume else f"synthesizing {scenario.name}"
     how = f"{settings.iterations} annealing iterations per wingbeat" if settings.optimizer == "anneal" else f"optimizer {settings.optimizer}"
     _say(
@@ -854,6 +857,10 @@ def _parser() -> argparse.ArgumentParser:
         help="add W_P times the mean joint power per weight and top speed to E (beyond the paper; annealing only; default 0: the paper's E)",
     )
     fly_cmd.add_argument(
+        "--time-step-multiple", type=float, default=None, metavar="M",
+        help="simulate at M times the bird file's time step (Table 2), at most 3 (README, Performance: what larger steps measured); default: 1",
+    )
+    fly_cmd.add_argument(
         "--extra-drag", action="store_true", help="add the induced and body drag the paper's feather model lacks (Pennycuick 2008; workbench.extra_drag)"
     )
 
@@ -947,6 +954,7 @@ def main(argv: list[str] | None = None) -> int:
                 bird, args.path, args.out, seed=args.seed, iterations=args.iterations, resume=args.resume, force=args.force, workers=args.workers,
                 animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
                 weights=_weights(args.weight), extra_drag=args.extra_drag, power_weight=args.power_weight,
+                time_step_multiple=args.time_step_multiple,
             )
             complete = True
         elif args.command == "compare":

@@ -31,6 +31,9 @@ parameter left out keeps the bird file's value or the synthesis's default):
 * ``w_p``, ``w_v``, ``w_r``, ``w_w``, ``w_u``, ``w_f``: objective weights
   replacing the bird file's (§5.1; ``SynthesisSettings.weights``) and
   ``power_weight`` (w_P, beyond the paper);
+* ``time_step_multiple``: the simulator's step, times the bird file's
+  (``SynthesisSettings.time_step_multiple``; how far a larger step moves
+  the flights, and how much faster it flies them);
 * ``seed``, ``iterations`` (annealing iterations per wingbeat), ``optimizer``
   (one of :data:`workbench.optimize.OPTIMIZERS`, as ``fly --optimizer``);
 * ``extra_drag``: true flies the bird with the induced and body drag
@@ -165,6 +168,7 @@ class ParameterKind:
 def _parameter_kinds() -> dict[str, ParameterKind]:
     from workbench.birds import DRAG_POINTS, LIFT_POINTS, MAX_COEFFICIENT, ObjectiveWeights
     from workbench.optimize import OPTIMIZERS
+    from workbench.synthesis import MAX_TIME_STEP_MULTIPLE
 
     kinds = {}
     for curve, points, coefficient, lo in (("lift", LIFT_POINTS, "cl", -MAX_COEFFICIENT), ("drag", DRAG_POINTS, "cd", 0.0)):
@@ -175,6 +179,7 @@ def _parameter_kinds() -> dict[str, ParameterKind]:
     for field in dataclasses.fields(ObjectiveWeights):
         kinds[field.name] = ParameterKind(field.name, f"the objective weight {field.name} (section 5.1)", "number", 0.0)
     kinds["power_weight"] = ParameterKind("power_weight", "the power term's weight w_P (0: the paper's E)", "number", 0.0)
+    kinds["time_step_multiple"] = ParameterKind("time_step_multiple", "the simulator's step, times the bird file's (Table 2)", "number", 0.0, MAX_TIME_STEP_MULTIPLE)
     kinds["seed"] = ParameterKind("seed", "the annealing seed", "integer", 0, 2**32 - 1)
     kinds["iterations"] = ParameterKind("iterations", "annealing iterations per wingbeat", "integer", 1, 1_000_000)
     kinds["optimizer"] = ParameterKind("optimizer", "the optimizer of each wingbeat", "text", choices=tuple(OPTIMIZERS))
@@ -482,10 +487,15 @@ class _SpecReader(DataFileReader):
                     self.fail(names, f"characteristic points a bird file would accept for {bird.name}: {e.expected}", chosen)
 
     def check_settings(self, parameters) -> None:
-        """Every combination of optimizer and power weight must be one the synthesis takes."""
+        """Every combination of optimizer and power weight, and every step multiple, must be one the synthesis takes."""
         from workbench.synthesis import SynthesisSettings
 
         given = dict(parameters)
+        for multiple in given.get("time_step_multiple", ()):
+            try:
+                SynthesisSettings(time_step_multiple=multiple, workers=1)
+            except ParameterError as e:
+                self.fail("parameters.time_step_multiple", e.expected, multiple)
         optimizers, powers = given.get("optimizer", ("anneal",)), given.get("power_weight", (0.0,))
         for optimizer, power in itertools.product(optimizers, powers):
             try:
@@ -528,6 +538,7 @@ class Case:
         return SynthesisSettings(
             iterations=p.get("iterations", SynthesisSettings.iterations), seed=p.get("seed", 0), workers=1, max_beats=self.max_beats,
             optimizer=p.get("optimizer", "anneal"), weights=weights or None, power_weight=p.get("power_weight", 0.0),
+            time_step_multiple=p.get("time_step_multiple"),
         )  # fmt: skip
 
     def label(self, names=None) -> str:
@@ -671,15 +682,16 @@ def case_bird(case: Case):
 _SIMULATORS: dict = {}
 
 
-def _simulator(bird, mode: str):
-    """One simulator per bird and mode in a worker process (a few kept): its cases share it."""
-    from workbench.simulate import build
+def _simulator(bird, mode: str, settings=None):
+    """One simulator per bird, mode and step in a worker process (a few kept): its cases share it (:func:`workbench.synthesis.synthesis_simulator`)."""
+    from workbench import synthesis
 
-    key = (hashlib.sha256(repr(bird).encode()).hexdigest(), mode)
+    dt = synthesis.SynthesisSettings().time_step(bird) if settings is None else settings.time_step(bird)
+    key = (hashlib.sha256(repr(bird).encode()).hexdigest(), mode, dt)
     if key not in _SIMULATORS:
         if len(_SIMULATORS) >= 8:
             _SIMULATORS.pop(next(iter(_SIMULATORS)))
-        _SIMULATORS[key] = build(bird, mode=mode)
+        _SIMULATORS[key] = synthesis.synthesis_simulator(bird, settings, mode=mode)
     return _SIMULATORS[key]
 
 
@@ -722,7 +734,8 @@ def run_case(case: Case) -> dict:
     record = _identity(case) | {"worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         bird = case_bird(case)
-        result = synthesis.synthesize(bird, case.scenario, case.settings(), simulator=_simulator(bird, case.mode))
+        settings = case.settings()
+        result = synthesis.synthesize(bird, case.scenario, settings, simulator=_simulator(bird, case.mode, settings))
         summary = result.summary()
         record |= {"status": "ok", "error_type": None, "error_message": None, "numbers": summary_numbers(summary), "summary": summary}
     except Exception as error:  # noqa: BLE001 - every failure of the case is recorded with its type and message

@@ -88,6 +88,9 @@ __all__ = [
     "FlightResult",
     "CheckpointError",
     "synthesize",
+    "synthesis_simulator",
+    "TIME_STEP_MULTIPLE",
+    "MAX_TIME_STEP_MULTIPLE",
     "BeatProblem",
     "first_beat_problem",
     "load_result",
@@ -97,6 +100,13 @@ __all__ = [
 ]
 
 log = logging.getLogger(__name__)
+
+#: :attr:`SynthesisSettings.time_step_multiple`'s default: the synthesis steps at Table 2's time step (see the README's
+#: performance section for what larger steps measured).
+TIME_STEP_MULTIPLE = 1.0
+#: The largest step multiple accepted: beyond it the paper's explicit PD would leave its stability bound for the
+#: bundled birds' gains (``model.check_consistency``: omega dt = 0.4 times the multiple, against 1.24).
+MAX_TIME_STEP_MULTIPLE = 3.0
 
 _CHECKPOINT = "checkpoint.npz"
 #: Version of the checkpoint's layout (part of its fingerprint). Still 1: the optimizer's fields of a beat
@@ -128,6 +138,9 @@ class SynthesisSettings:
     optimizer_options: tuple = ()  #: its options as (name, value) pairs (annealing's are the fields above)
     weights: tuple | None = None  #: objective weights replacing the bird file's (§5.1), as (name, value) pairs or a mapping, e.g. ``{"w_v": 100}``; None: the file's (Table 2)
     power_weight: float = 0.0  #: w_P of the mechanical power term added to E (beyond the paper; :meth:`BeatProblem.power_term`; a beat's recorded value includes it, its terms do not); 0: the paper's E
+    #: The simulator's step, times the bird file's ``time_step_s`` (Table 2); None: :data:`TIME_STEP_MULTIPLE` when
+    #: :func:`synthesize` builds the simulator, a given simulator's own (:meth:`time_step`, :func:`synthesis_simulator`).
+    time_step_multiple: float | None = None
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
@@ -152,6 +165,11 @@ class SynthesisSettings:
         if self.power_weight and self.optimizer != "anneal":
             raise ParameterError("power_weight", self.power_weight, f"0 with optimizer {self.optimizer!r} (the power term is annealing's; the gradient optimizers judge §5.1's E)")
         object.__setattr__(self, "power_weight", float(self.power_weight))
+        m = self.time_step_multiple
+        if m is not None:
+            if isinstance(m, bool) or not isinstance(m, (int, float)) or not (math.isfinite(m) and 0 < m <= MAX_TIME_STEP_MULTIPLE):
+                raise ParameterError("time_step_multiple", m, f"a number in (0, {MAX_TIME_STEP_MULTIPLE:g}], times the bird file's time step (None: {TIME_STEP_MULTIPLE:g})")
+            object.__setattr__(self, "time_step_multiple", float(m))
 
     def fingerprint(self) -> dict:
         """The settings that change the result (``workers`` does not; the optimizer only when it is not annealing)."""
@@ -169,7 +187,14 @@ class SynthesisSettings:
             d["weights"] = dict(self.weights)
         if not self.power_weight:  # the paper's E: as runs before this field
             d.pop("power_weight")
+        if d["time_step_multiple"] in (None, 1.0):  # Table 2's step: as runs before this field (the simulator's dt is in the key anyway)
+            d.pop("time_step_multiple")
         return d
+
+    def time_step(self, bird: Bird) -> float:
+        """The step (s) :func:`synthesize` builds its simulator with: :attr:`time_step_multiple` (default :data:`TIME_STEP_MULTIPLE`) times the bird file's."""
+        multiple = TIME_STEP_MULTIPLE if self.time_step_multiple is None else self.time_step_multiple
+        return float(bird.time_step) * multiple
 
     def objective_weights(self, bird: Bird) -> ObjectiveWeights:
         """The weights the beats are judged with: the bird file's (Table 2), with :attr:`weights` replacing some."""
@@ -463,6 +488,34 @@ class _Loop:
         self.message = ""
 
 
+def synthesis_simulator(bird, settings: SynthesisSettings | None = None, **options) -> Simulator:
+    """The simulator :func:`synthesize` builds for ``bird`` under ``settings``: :func:`workbench.simulate.build` at :meth:`SynthesisSettings.time_step`.
+
+    ``options`` are :func:`~workbench.simulate.build`'s (``mode``, ``cache_dir``,
+    ...; not ``dt``, which the settings give).
+    """
+    if "dt" in options:
+        raise ParameterError("dt", options["dt"], "no dt here: the step is SynthesisSettings.time_step_multiple times the bird file's")
+    bird = bird if isinstance(bird, Bird) else load_bird(bird)
+    return build(bird, dt=(settings or SynthesisSettings()).time_step(bird), **options)
+
+
+def _synthesis_simulator(bird: Bird, settings: SynthesisSettings, simulator):
+    """``(simulator, settings)`` of a run: the given simulator, or one built at the settings' step; the settings then name the step multiple it has."""
+    if simulator is None:
+        sim = synthesis_simulator(bird, settings)
+    else:
+        sim = simulator
+        multiple = float(sim.dt) / float(bird.time_step)
+        if settings.time_step_multiple is not None and not math.isclose(multiple, settings.time_step_multiple, rel_tol=1e-9):
+            raise ParameterError(
+                "simulator", f"{sim!r} (a step {multiple:.6g} times the bird file's {bird.time_step:g} s)",
+                f"a simulator at time_step_multiple = {settings.time_step_multiple:g} times it (synthesis_simulator builds one), or time_step_multiple=None",
+            )  # fmt: skip
+        settings = dataclasses.replace(settings, time_step_multiple=round(multiple, 12))
+    return sim, dataclasses.replace(settings, time_step_multiple=settings.time_step_multiple or TIME_STEP_MULTIPLE)
+
+
 def synthesize(
     bird,
     scenario,
@@ -490,7 +543,10 @@ def synthesize(
         Continue from ``out``'s checkpoint (:class:`CheckpointError` if it was
         written for another bird, scenario or settings).
     simulator : Simulator, optional
-        A built simulator of the bird (default ``workbench.simulate.build(bird)``).
+        A built simulator of the bird (default :func:`synthesis_simulator`:
+        ``workbench.simulate.build(bird)`` at the settings' step). Its ``dt``
+        is the run's step: ``settings.time_step_multiple``, if given, must
+        match it, and the result's settings record it.
     progress : callable, optional
         ``progress(event, **info)``: ``("beat_start", index, time, s, length)``,
         ``("iteration", index, k, iterations, value, best)``,
@@ -502,7 +558,7 @@ def synthesize(
         settings = dataclasses.replace(settings, **overrides)
     bird = bird if isinstance(bird, Bird) else load_bird(bird)
     scenario = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
-    sim = build(bird) if simulator is None else simulator
+    sim, settings = _synthesis_simulator(bird, settings, simulator)
     wind = scenario.wind_field
     mass = float(bird.mass)
     f_ref = float(bird.reference.wingbeat_frequency)
