@@ -858,7 +858,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     fly_cmd.add_argument(
         "--time-step-multiple", type=float, default=None, metavar="M",
-        help="simulate at M times the bird file's time step (Table 2), at most 3 (README, Performance: what larger steps measured); default: 1",
+        help="simulate at M times the bird file's time step (Table 2), at most 3 (the README's \"A larger step\": about twice as fast at 2, landings scatter more); default: 1",
     )
     fly_cmd.add_argument(
         "--extra-drag", action="store_true", help="add the induced and body drag the paper's feather model lacks (Pennycuick 2008; workbench.extra_drag)"

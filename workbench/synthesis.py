@@ -101,8 +101,8 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-#: :attr:`SynthesisSettings.time_step_multiple`'s default: the synthesis steps at Table 2's time step (see the README's
-#: performance section for what larger steps measured).
+#: :attr:`SynthesisSettings.time_step_multiple`'s default: the synthesis steps at Table 2's time step (the README's
+#: "A larger step" has what 2 and 3 measured: full paths about twice as fast, landings that scatter more).
 TIME_STEP_MULTIPLE = 1.0
 #: The largest step multiple accepted: beyond it the paper's explicit PD would leave its stability bound for the
 #: bundled birds' gains (``model.check_consistency``: omega dt = 0.4 times the multiple, against 1.24).
