@@ -10,7 +10,8 @@ For each bird's shipped full flight (``lessons/data/flights/<bird>-full``)
 and each chosen beat (default: a takeoff, a mid-flight and a landing beat),
 the beat is flown from the flight's stored state at its start, with the
 simulator of each configuration in :data:`CONFIGS` (the integrator and the
-step, a multiple of the bird file's ``time_step_s``, Table 2's), and
+step, a multiple of the bird file's ``time_step_s``, Table 2's; and the
+stable PD's ``pd_point``), and
 compared at the beat's end with the reference: RK4 at a quarter of Table 2's
 step, which converges to the same equations of motion (the semi-implicit
 Euler's stable PD and RK4's explicit PD are two discretizations of one PD
@@ -47,13 +48,17 @@ from workbench.simulate import build
 ROOT = Path(__file__).resolve().parents[1]
 BIRDS = ("eagle", "raven", "sparrow")
 #: (name, integrator, multiple of Table 2's step): what the synthesis runs (Euler x1), its opt-in x2, and RK4 x2.
+#: (name, integrator, multiple of Table 2's step, options): what the synthesis runs (Euler x1), its opt-in x2 and x3,
+#: stable PD at the step's midpoint (``pd_point=0.5``) and RK4 x2.
 CONFIGS = (
-    ("euler x1", "semi_implicit_euler", 1.0),
-    ("euler x2", "semi_implicit_euler", 2.0),
-    ("euler x3", "semi_implicit_euler", 3.0),
-    ("rk4 x2", "rk4", 2.0),
+    ("euler x1", "semi_implicit_euler", 1.0, {}),
+    ("euler x2", "semi_implicit_euler", 2.0, {}),
+    ("euler x3", "semi_implicit_euler", 3.0, {}),
+    ("midpoint-pd x1", "semi_implicit_euler", 1.0, {"pd_point": 0.5}),
+    ("midpoint-pd x2", "semi_implicit_euler", 2.0, {"pd_point": 0.5}),
+    ("rk4 x2", "rk4", 2.0, {}),
 )
-REFERENCE = ("rk4 x0.25", "rk4", 0.25)
+REFERENCE = ("rk4 x0.25", "rk4", 0.25, {})
 
 
 def default_beats(flight) -> list[int]:
@@ -65,7 +70,7 @@ def default_beats(flight) -> list[int]:
 def beat_errors(bird: str, beats=None) -> dict:
     flight = results.load(ROOT / "lessons" / "data" / "flights" / f"{bird}-full")
     dt = float(flight.summary["reference"]["time_step_s"])
-    sims = {name: build(bird, mode="compiled", integrator=integrator, dt=dt * multiple) for name, integrator, multiple in (REFERENCE, *CONFIGS)}
+    sims = {name: build(bird, mode="compiled", integrator=integrator, dt=dt * multiple, **options) for name, integrator, multiple, options in (REFERENCE, *CONFIGS)}
     times, states = np.asarray(flight.times), np.asarray(flight.states, dtype=float)
     schedule, starts, durations = flight.beats(), flight.beat_starts, flight.beat_durations
     beats = default_beats(flight) if beats is None else [int(k) for k in beats]

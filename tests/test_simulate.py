@@ -214,6 +214,38 @@ def test_stable_pd_survives_a_step_where_plain_pd_explodes(name, skeletons):
     assert numpy.abs(a.joint_angles - b.joint_angles).max() < 0.05
 
 
+def test_stable_pd_at_the_midpoint_is_closer_to_rk4_and_stays_stable(skeletons):
+    """pd_point θ: the stable PD law at t + θ dt, armature θ (dt k2 + dt² k1). θ = 1/2 errs less than Tan et al.'s θ = 1, survives 8 steps' length."""
+    sk = skeletons["sparrow"]
+    fm = ZeroFeathers(sk)
+    beat = sk.bird.default_wingbeat()
+    dt0 = sk.bird.time_step
+    duration = 40 * dt0
+    x0 = start_state(build(sk, feathers=fm, mode="numpy"), beat)
+    ref = build(sk, feathers=fm, integrator="rk4", dt=dt0 / 8, mode="interpreted").simulate(beat, x0, duration=duration).states[-1]
+    err = {}
+    for theta in (1.0, 0.5):
+        for k in (1, 2):
+            sim = build(sk, feathers=fm, dt=dt0 / k, pd_point=theta, mode="interpreted")
+            err[theta, k] = rel(sim.simulate(beat, x0, duration=duration).states[-1], ref)
+    assert err[0.5, 1] < 0.75 * err[1.0, 1] and err[0.5, 2] < 0.75 * err[1.0, 2], err  # measured: 0.6x
+    assert 1.6 < err[0.5, 1] / err[0.5, 2] < 2.6, err  # still first order: semi-implicit Euler
+    mid = build(sk, feathers=fm, pd_point=0.5, mode="numpy")
+    assert mid.armature == pytest.approx(0.5 * build(sk, feathers=fm, mode="numpy").armature, rel=1e-15)
+    interpreted = build(sk, feathers=fm, pd_point=0.5, mode="interpreted")
+    a, b = mid.simulate(beat, x0, duration=duration), interpreted.simulate(beat, x0, duration=duration)
+    assert rel(a.states[-1], b.states[-1]) < 1e-9  # one equation set for numpy and CasADi
+    coarse = build(sk, feathers=fm, dt=8 * dt0, pd_point=0.5, mode="interpreted")  # where the explicit PD explodes
+    tr = coarse.simulate(beat, x0, duration=2 * float(beat.duration))
+    assert numpy.all(numpy.isfinite(tr.states))
+    assert build(sk, feathers=fm, mode="numpy").pd_point == 1.0  # the default: Tan, Liu & Turk 2011
+    for bad in (0.0, 1.5, True, "half"):
+        with pytest.raises(ParameterError, match="pd_point"):
+            build(sk, feathers=fm, pd_point=bad, mode="numpy")
+    with pytest.raises(ParameterError, match="pd_point"):
+        build(sk, feathers=fm, pd_point=0.5, stable_pd=False, mode="numpy")
+
+
 @pytest.mark.parametrize("name", BIRDS)
 def test_default_step_does_not_ring(name, compiled):
     """No step-to-step sign alternation in the joint rates (the explicit-PD artefact; module docstring)."""

@@ -49,7 +49,16 @@ Integrators
   ``v⁺ = v + dt v̇``; its ``v̇`` part is moved into the articulated inertia as
   the armature ``dt k2 + dt² k1`` per joint (:func:`forward_dynamics`'s
   ``armature``), which makes the spring-damper implicit: stable far above
-  the paper's step.
+  the paper's step. ``pd_point=θ`` (default 1) evaluates the law at
+  ``t + θ dt`` instead, ``τ = k1 (q*(t+θdt) - q - θ dt v⁺) - k2 (v⁺ - q̇*(t+θdt))``,
+  with the armature ``θ (dt k2 + dt² k1)``: the implicit spring-damper's own
+  damping ``θ k1 dt`` (0.4 of ``k2`` at θ = 1 and the bundled gains' ω dt =
+  0.4) shrinks with θ. θ = 1/2 (the midpoint) stays stable at 8 times the
+  paper's step and errs about 0.6 times as much as θ = 1 against RK4
+  (tests); a shipped eagle-full beat's trunk velocity, against RK4 at a
+  quarter step: 0.31 against 0.47 m/s in a landing beat at Table 2's step,
+  0.57 against 0.77 at twice it (``benchmarks/step_size.py``). Smaller θ
+  approach the explicit PD, and its ringing (below).
 * ``stable_pd=False``: the paper's explicit PD (§3). At Table 2's step it
   rings: the aerodynamic damping of the wing's twist about its long axis
   (shoulder and forearm twist: little inertia, a large chord-wise lever) is
@@ -424,6 +433,7 @@ class Simulator:
         cache_dir=None,
         bound=None,
         feather_kernel="auto",
+        pd_point=1.0,
     ):
         if integrator not in INTEGRATORS:
             raise ParameterError("integrator", integrator, f"one of {INTEGRATORS}")
@@ -435,6 +445,10 @@ class Simulator:
             stable_pd = integrator == "semi_implicit_euler"
         if stable_pd and integrator != "semi_implicit_euler":
             raise ParameterError("stable_pd", stable_pd, 'False with integrator="rk4" (stable PD is built on semi-implicit Euler)')
+        if isinstance(pd_point, bool) or not isinstance(pd_point, (int, float)) or not 0.0 < pd_point <= 1.0:
+            raise ParameterError("pd_point", pd_point, "a fraction of the step in (0, 1]: where stable PD evaluates its law (1 the end, Tan et al.; 0.5 the midpoint)")
+        if pd_point != 1.0 and not stable_pd:
+            raise ParameterError("pd_point", pd_point, "1 without stable PD (the explicit PD evaluates its law at the step's start)")
         if isinstance(bird, Skeleton):
             feathers = build_feathers(bird.bird, bird) if feathers is None else feathers
             model = BirdModel(bird.bird, bird, feathers)
@@ -452,6 +466,7 @@ class Simulator:
         self.feathers = feathers
         self.integrator = integrator
         self.stable_pd = bool(stable_pd)
+        self.pd_point = float(pd_point)  #: θ: stable PD's law at t + θ dt, its armature θ (dt k2 + dt² k1) (module docstring)
         self.dt = float(self.bird.time_step if dt is None else dt)
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise ParameterError("dt", dt, "a positive time step (s)")
@@ -467,14 +482,14 @@ class Simulator:
         joints = [i for i, j in enumerate(self.skeleton.tree_joint) if j >= 0]  # tree order = CONTROLLED_DOFS order
         self._k1 = self.skeleton.k1[joints]
         self._k2 = self.skeleton.k2[joints]
-        self.armature = self.dt * self._k2 + self.dt**2 * self._k1 if self.stable_pd else None
+        self.armature = self._armature(self.dt) if self.stable_pd else None
         self.mode = mode
         self.stepper: Stepper | None = None
         self.feather_kernel = "casadi"  #: which feather kernel the compiled step runs: "c" (workbench.feather_kernel) or "casadi"
         #: How the stepper's library was built (``flags``, ``extra_sources``): a compiled Function calling ``stepper.step`` (the
         #: candidate objective, workbench.optimize.shooting.CandidateModel) is built alike, so it runs the very same C.
         self.step_build = {"flags": DEFAULT_FLAGS, "extra_sources": (), "cache_dir": cache_dir}
-        name = f"bird_{self.bird.name}_{integrator}_{'spd' if stable_pd else 'pd'}"
+        name = f"bird_{self.bird.name}_{integrator}_{'spd' if stable_pd else 'pd'}" + (f"_theta{self.pd_point:g}".replace(".", "p") if self.pd_point != 1.0 else "")
         if mode in ("auto", "compiled") and feather_kernel in ("auto", "c") and isinstance(feathers, FeatherModel):
             try:
                 self.stepper = self._c_kernel_stepper(chunk, name, cache_dir)
@@ -499,7 +514,8 @@ class Simulator:
         return stepper
 
     def __repr__(self):
-        return f"Simulator({self.bird.name!r}, {self.integrator}, stable_pd={self.stable_pd}, dt={self.dt:g}, mode={self.mode!r})"
+        theta = f", pd_point={self.pd_point:g}" if self.pd_point != 1.0 else ""
+        return f"Simulator({self.bird.name!r}, {self.integrator}, stable_pd={self.stable_pd}{theta}, dt={self.dt:g}, mode={self.mode!r})"
 
     @property
     def cache_key(self) -> str:
@@ -513,7 +529,7 @@ class Simulator:
                 hashlib.sha256(content).hexdigest(),
                 self.integrator,
                 repr(self.dt),
-                f"stable_pd={self.stable_pd}",
+                f"stable_pd={self.stable_pd}" + (f"|pd_point={self.pd_point!r}" if self.pd_point != 1.0 else ""),
                 repr(self.gravity),
                 type(self.feathers).__module__ + "." + type(self.feathers).__qualname__,
             ]
@@ -557,9 +573,10 @@ class Simulator:
 
         fext, frate, fstiff, force, back = fn["aero"](q, v, s, feat, wind)
         if self.stable_pd:
-            # Tan, Liu & Turk 2011: the PD law at the end of the step; its v̇ terms are the armature.
-            qs, qds = fn["targets"](p, t + dt)
-            q_pred = _cat([q[0:7], q[7:] + dt * v[6:]])
+            # Tan, Liu & Turk 2011: the PD law at t + θ dt (θ = 1: the step's end); its v̇ terms are the armature.
+            theta = self.pd_point
+            qs, qds = fn["targets"](p, t + theta * dt)
+            q_pred = _cat([q[0:7], q[7:] + theta * dt * v[6:]])
             tau = sk.pd_torques(q_pred, v, qs, qds)
         else:
             qs, qds = fn["targets"](p, t)
@@ -640,8 +657,11 @@ class Simulator:
     # -- the traced step -----------------------------------------------------------------
 
     def _armature(self, dt):
-        """Stable PD's armature ``dt k2 + dt² k1`` per joint (Tan, Liu & Turk 2011; module docstring)."""
-        return dt * _ca.DM(self._k2) + dt**2 * _ca.DM(self._k1) if np.is_casadi(dt) else dt * self._k2 + dt**2 * self._k1
+        """Stable PD's armature ``θ (dt k2 + dt² k1)`` per joint (Tan, Liu & Turk 2011: θ = 1; module docstring)."""
+        theta = self.pd_point
+        if np.is_casadi(dt):
+            return theta * (dt * _ca.DM(self._k2) + dt**2 * _ca.DM(self._k1))
+        return theta * (dt * self._k2 + dt**2 * self._k1)
 
     def casadi_step(self, variable_dt: bool = False, feathers_function=None) -> _ca.Function:
         """``step(x, p, t, wind) -> (x⁺, outputs)`` as an MX Function calling SX sub-functions.
@@ -992,7 +1012,8 @@ def build(bird, **options) -> Simulator:
     (default True with semi-implicit Euler, False, the paper's explicit PD, with RK4),
     ``dt`` (default the bird's Table 2 step), ``mode`` (``"auto"``,
     ``"compiled"``, ``"interpreted"``, ``"numpy"``), ``chunk``, ``gravity``,
-    ``cache_dir``, ``bound``, ``feather_kernel`` (``"auto"``: the compiled
+    ``cache_dir``, ``bound``, ``pd_point`` (stable PD's θ in (0, 1], default 1: the
+    law at the step's end; module docstring), ``feather_kernel`` (``"auto"``: the compiled
     step runs the hand-written, vectorized C feather kernel,
     :mod:`workbench.feather_kernel`, where it compiles, else CasADi's;
     ``"c"``: that kernel or :class:`CompilationError`; ``"casadi"``: the
