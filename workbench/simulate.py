@@ -50,7 +50,7 @@ Integrators
   the armature ``dt k2 + dt² k1`` per joint (:func:`forward_dynamics`'s
   ``armature``), which makes the spring-damper implicit: stable far above
   the paper's step. ``pd_point=θ`` (default 1) evaluates the law at
-  ``t + θ dt`` instead, ``τ = k1 (q*(t+θdt) - q - θ dt v⁺) - k2 (v⁺ - q̇*(t+θdt))``,
+  ``t + θ dt`` instead, ``τ = k1 (q*(t+θdt) - q - θ dt v⁺) - k2 (v + θ dt v̇ - q̇*(t+θdt))``,
   with the armature ``θ (dt k2 + dt² k1)``: the implicit spring-damper's own
   damping ``θ k1 dt`` (0.4 of ``k2`` at θ = 1 and the bundled gains' ω dt =
   0.4) shrinks with θ. θ = 1/2 (the midpoint) stays stable at 8 times the
