@@ -166,10 +166,9 @@ def test_pd_tracking_without_gravity_or_aero(skeletons):
 # --- integrators ----------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("stable_pd, agreement", [(False, 1e-2), (True, 5e-2)])
-def test_semi_implicit_euler_first_order_rk4_far_better(skeletons, stable_pd, agreement):
-    """Both PD schemes are first order; stable PD's implicit spring-damper costs accuracy (4.2e-2 vs 0.9e-2 here)."""
-    sk = skeletons["sparrow"]
+def _errors_against_rk4(sk, configs):
+    """``{(name, k): relative end-state error}`` of 40 Table 2 steps of the sparrow's default beat without aerodynamics,
+    each ``configs[name]`` (build options) at ``dt / k`` for k = 1, 2, against RK4 at ``dt / 8``."""
     fm = ZeroFeathers(sk)
     beat = sk.bird.default_wingbeat()
     dt0 = sk.bird.time_step
@@ -177,11 +176,17 @@ def test_semi_implicit_euler_first_order_rk4_far_better(skeletons, stable_pd, ag
     x0 = start_state(build(sk, feathers=fm, mode="numpy"), beat)
     ref = build(sk, feathers=fm, integrator="rk4", dt=dt0 / 8, mode="interpreted").simulate(beat, x0, duration=duration).states[-1]
     err = {}
-    for integrator in ("semi_implicit_euler", "rk4"):
+    for name, options in configs.items():
         for k in (1, 2):
-            extra = {"stable_pd": stable_pd} if integrator == "semi_implicit_euler" else {}
-            sim = build(sk, feathers=fm, integrator=integrator, dt=dt0 / k, mode="interpreted", **extra)
-            err[integrator, k] = rel(sim.simulate(beat, x0, duration=duration).states[-1], ref)
+            sim = build(sk, feathers=fm, dt=dt0 / k, mode="interpreted", **options)
+            err[name, k] = rel(sim.simulate(beat, x0, duration=duration).states[-1], ref)
+    return err
+
+
+@pytest.mark.parametrize("stable_pd, agreement", [(False, 1e-2), (True, 5e-2)])
+def test_semi_implicit_euler_first_order_rk4_far_better(skeletons, stable_pd, agreement):
+    """Both PD schemes are first order; stable PD's implicit spring-damper costs accuracy (4.2e-2 vs 0.9e-2 here)."""
+    err = _errors_against_rk4(skeletons["sparrow"], {"semi_implicit_euler": {"stable_pd": stable_pd}, "rk4": {"integrator": "rk4"}})
     ratio = err["semi_implicit_euler", 1] / err["semi_implicit_euler", 2]
     assert 1.6 < ratio < 2.6, err  # first order
     assert err["rk4", 1] / err["rk4", 2] > 8, err  # high order (the g2 targets are only C1)
@@ -217,19 +222,12 @@ def test_stable_pd_survives_a_step_where_plain_pd_explodes(name, skeletons):
 def test_stable_pd_at_the_midpoint_is_closer_to_rk4_and_stays_stable(skeletons):
     """pd_point θ: the stable PD law at t + θ dt, armature θ (dt k2 + dt² k1). θ = 1/2 errs less than Tan et al.'s θ = 1, survives 8 steps' length."""
     sk = skeletons["sparrow"]
-    fm = ZeroFeathers(sk)
-    beat = sk.bird.default_wingbeat()
-    dt0 = sk.bird.time_step
-    duration = 40 * dt0
-    x0 = start_state(build(sk, feathers=fm, mode="numpy"), beat)
-    ref = build(sk, feathers=fm, integrator="rk4", dt=dt0 / 8, mode="interpreted").simulate(beat, x0, duration=duration).states[-1]
-    err = {}
-    for theta in (1.0, 0.5):
-        for k in (1, 2):
-            sim = build(sk, feathers=fm, dt=dt0 / k, pd_point=theta, mode="interpreted")
-            err[theta, k] = rel(sim.simulate(beat, x0, duration=duration).states[-1], ref)
+    err = _errors_against_rk4(sk, {theta: {"pd_point": theta} for theta in (1.0, 0.5)})
     assert err[0.5, 1] < 0.75 * err[1.0, 1] and err[0.5, 2] < 0.75 * err[1.0, 2], err  # measured: 0.6x
     assert 1.6 < err[0.5, 1] / err[0.5, 2] < 2.6, err  # still first order: semi-implicit Euler
+    fm, beat, dt0 = ZeroFeathers(sk), sk.bird.default_wingbeat(), sk.bird.time_step
+    duration = 40 * dt0
+    x0 = start_state(build(sk, feathers=fm, mode="numpy"), beat)
     mid = build(sk, feathers=fm, pd_point=0.5, mode="numpy")
     assert mid.armature == pytest.approx(0.5 * build(sk, feathers=fm, mode="numpy").armature, rel=1e-15)
     interpreted = build(sk, feathers=fm, pd_point=0.5, mode="interpreted")

@@ -686,7 +686,7 @@ def _simulator(bird, mode: str, settings=None):
     """One simulator per bird, mode and step in a worker process (a few kept): its cases share it (:func:`workbench.synthesis.synthesis_simulator`)."""
     from workbench import synthesis
 
-    dt = synthesis.SynthesisSettings().time_step(bird) if settings is None else settings.time_step(bird)
+    dt = (settings or synthesis.SynthesisSettings()).time_step(bird)
     key = (hashlib.sha256(repr(bird).encode()).hexdigest(), mode, dt)
     if key not in _SIMULATORS:
         if len(_SIMULATORS) >= 8:
