@@ -113,6 +113,26 @@ def test_same_seed_same_flight_other_seed_another(short_run, eagle_sim):
     assert not np.array_equal(other.beats[0].params, short_run.beats[0].params)
 
 
+
+def test_progress_hands_out_each_beats_problem_and_it_replays_the_beat(short_run, eagle_sim):
+    """The ``beat_start`` event carries the BeatProblem the beat is chosen on: optimizing it again gives the run's beat, bit for bit."""
+    problems = []
+    synthesis.synthesize(
+        "eagle", "eagle-cruise", iterations=ITER, seed=4, max_beats=3, simulator=eagle_sim,
+        progress=lambda event, **info: problems.append(info["problem"]) if event == "beat_start" else None,
+    )  # fmt: skip
+    assert [type(p) for p in problems] == [synthesis.BeatProblem] * 3
+    settings = synthesis.SynthesisSettings(iterations=ITER, seed=4)
+    for k, (problem, record) in enumerate(zip(problems, short_run.beats)):
+        again = settings.make_optimizer().optimize(problem, seed=np.random.SeedSequence([4, k]))
+        assert problem.beat(again.x).to_vector().tobytes() == record.params.tobytes() and again.value == record.value
+        assert problem.T == record.start and problem.t_s == record.restart
+    # each problem starts where the previous beat's commit ended (projected onto symmetric flight: rounding apart, the same)
+    for before, after, record in zip(problems, problems[1:], short_run.beats):
+        np.testing.assert_allclose(after.x0, before.commit(record.beat).states[-1], rtol=1e-12, atol=1e-12)
+        assert after.prev == record.beat
+
+
 CHILD = textwrap.dedent(
     """
     import sys, time

@@ -548,7 +548,10 @@ def synthesize(
         is the run's step: ``settings.time_step_multiple``, if given, must
         match it, and the result's settings record it.
     progress : callable, optional
-        ``progress(event, **info)``: ``("beat_start", index, time, s, length)``,
+        ``progress(event, **info)``: ``("beat_start", index, time, s, length,
+        problem)``, ``problem`` the :class:`BeatProblem` the beat is about
+        to be chosen on (to judge other candidates of it:
+        ``benchmarks/frequency_terms.py``),
         ``("iteration", index, k, iterations, value, best)``,
         ``("beat_end", record)``.
     """
@@ -626,9 +629,10 @@ def synthesize(
         if settings.max_beats is not None and k >= settings.max_beats:
             loop.status = "max_beats"
             break
-        report("beat_start", index=k, time=loop.t_s, s=s_c, length=path_end)
         started = time.perf_counter()
-        record, committed = _one_beat(_problem(sim, bird, scenario, path, wind, loop, s_c, settings, symmetric, window), k, settings, report)
+        problem = _problem(sim, bird, scenario, path, wind, loop, s_c, settings, symmetric, window)
+        report("beat_start", index=k, time=loop.t_s, s=s_c, length=path_end, problem=problem)
+        record, committed = _one_beat(problem, k, settings, report)
         loop.wall += time.perf_counter() - started
         if record is None:
             loop.status, loop.message = "diverged", committed
