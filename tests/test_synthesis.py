@@ -113,7 +113,6 @@ def test_same_seed_same_flight_other_seed_another(short_run, eagle_sim):
     assert not np.array_equal(other.beats[0].params, short_run.beats[0].params)
 
 
-
 def test_progress_hands_out_each_beats_problem_and_it_replays_the_beat(short_run, eagle_sim):
     """The ``beat_start`` event carries the BeatProblem the beat is chosen on: optimizing it again gives the run's beat, bit for bit."""
     problems = []
