@@ -1,7 +1,7 @@
 """Why the full paths' beats flap fast: one beat judged again at fixed wingbeat frequencies (issue 12).
 
     python benchmarks/frequency_terms.py                        # the first cruise beat of each bird's full path
-    python benchmarks/frequency_terms.py --birds eagle --beat 27 --factors 1 1.4 2
+    python benchmarks/frequency_terms.py --birds eagle --beat 27 --factors 1 1.2
     python benchmarks/frequency_terms.py --json
 
 For each bird it flies ``<bird>-full`` as the shipped flight was flown (seed
@@ -42,7 +42,7 @@ from workbench.path import load_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 BIRDS = ("eagle", "raven", "sparrow")
-FACTORS = (1.0, 1.4)
+FACTORS = (1.0, 1.4, 2.0)
 
 
 class _Stop(Exception):
@@ -75,8 +75,8 @@ def beat_problem(bird: str, beat: int, iterations: int) -> synthesis.BeatProblem
 
 def judged(problem: synthesis.BeatProblem, x) -> dict:
     """E, its weighted terms, the joint power and the state at the end of candidate ``x``'s beat."""
-    evaluation = problem.evaluate(x)
     trajectory = problem.simulate(x)
+    evaluation = problem.evaluate(x, trajectory=trajectory)
     end = trajectory.states[-1][:3]
     s = float(problem.route.closest(end, s_hint=problem.s_start, window=problem.window))
     power = float(results.positive_joint_work(trajectory).sum()) / float(trajectory.times[-1] - trajectory.times[0])
