@@ -94,6 +94,19 @@ def test_the_power_term_joins_the_compiled_e(eagle_sim):
         assert problem.objective(v)[0] > plain.objective(v)[0] + 0.1  # the power term counts (w_P P̄ / (m g U_max) ~ 1 here)
 
 
+def test_the_flare_joins_the_compiled_e(eagle_sim):
+    """SynthesisSettings.flare: Appendix B brakes toward the path's speed in the compiled call as in Python; on a landing only E_r moves."""
+    problem = synthesis.first_beat_problem(eagle_sim, "eagle-landing", synthesis.SynthesisSettings(flare=True))
+    assert problem.flare
+    paper = dataclasses.replace(problem, flare=False)
+    vectors = candidates(problem, 4, seed=4)
+    assert_same_judgement(problem, vectors)
+    for v in vectors:
+        flared, plain = problem.objective(v)[1], paper.objective(v)[1]
+        assert flared[2] != plain[2]  # E_r: the path slows from 11.9 m/s; the candidates slow less, or not at all
+        numpy.testing.assert_array_equal(numpy.delete(flared, [2, 3]), numpy.delete(plain, [2, 3]))  # E_w's Δψ moves with q*_r too
+
+
 def test_diverging_candidates_are_infinite_where_the_rollout_raises(eagle_sim):
     """A bound on the position 3.8 m ahead of the start: the faster, longer candidates cross it (SimulationDiverged), the rest not."""
     x0 = synthesis.first_beat_problem(eagle_sim, "eagle-cruise").x0

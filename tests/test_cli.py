@@ -403,6 +403,14 @@ def test_fly_takes_a_power_weight(tmp_path, capsys, monkeypatch):
     assert "--power-weight" in err and "stopped at the build" not in err
 
 
+def test_fly_flare_reaches_the_synthesis_settings(tmp_path, capsys, monkeypatch):
+    seen = []
+    monkeypatch.setattr(cli, "_synthesize_and_write", lambda bird, scenario, out_dir, settings, *rest: seen.append(settings) or [])
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--flare", "--no-animation", "--out", str(tmp_path / "a")]) == 0
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--no-animation", "--out", str(tmp_path / "b")]) == 0
+    assert [s.flare for s in seen] == [True, False]
+
+
 def test_fly_time_step_multiple_builds_the_simulator_at_it(tmp_path, capsys, monkeypatch):
     """--time-step-multiple M builds the simulator at M times the bird file's step; a multiple out of range is refused before any work."""
     built = []

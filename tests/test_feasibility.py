@@ -45,6 +45,28 @@ def test_climb_asks_sin_gamma_along_and_cos_gamma_across(eagle):
     assert numpy.allclose(d.load_factor, math.cos(gamma), atol=1e-9)
 
 
+def test_the_power_a_path_asks_by_hand(eagle):
+    """PathDemands.power: the power curve at v, its induced part times n_z², plus F_t v (never below 0)."""
+    cruise = feasibility.path_demands(eagle, "eagle-cruise")
+    curve = feasibility.power_required(eagle, 11.9)
+    numpy.testing.assert_allclose(cruise.power, curve.total, rtol=1e-5)  # level, steady: the curve itself
+    least = feasibility.power_required(eagle, feasibility.minimum_power_speed(eagle)).total
+    assert cruise.minimum_power == pytest.approx(float(least), rel=1e-12)
+    assert cruise.summary()["max_power_over_minimum_power"] == pytest.approx(float(curve.total / least), rel=1e-5)
+    gamma, v = math.radians(20.0), 10.0  # a climb: m g v sin(γ) on top, with the induced power of cos(γ) of the weight
+    path = FlightPath([[0, 0, 0], [20 * math.cos(gamma), 0, 20 * math.sin(gamma)]], [v, v], name="climb")
+    climb = feasibility.path_demands(eagle, path, samples=11)
+    at_v = feasibility.power_required(eagle, v)
+    want = at_v.induced * math.cos(gamma) ** 2 + at_v.parasite + at_v.profile + 3.7 * G * v * math.sin(gamma)
+    numpy.testing.assert_allclose(climb.power, want, rtol=1e-9)
+    dive = FlightPath([[0, 0, 20], [20 * math.cos(gamma), 0, 20 - 20 * math.sin(gamma)]], [v, v], name="dive")
+    assert numpy.all(feasibility.path_demands(eagle, dive, samples=11).power == 0.0)  # gravity gives more than the curve asks: gliding
+    # The shipped full path's takeoff asks six times the least power of steady flight, cruise about once.
+    full = feasibility.path_demands(eagle, "eagle-full")
+    assert full.summary()["max_power_over_minimum_power"] > 5.0
+    assert not full.power_curve_holds[0]  # the jump's 2.5 m/s is below V_mp / 2: near-hovering, beyond the curve
+
+
 def test_level_turn_load_factor(eagle):
     radius, v = 15.0, 10.0
     angles = numpy.linspace(0.0, math.pi / 2, 25)

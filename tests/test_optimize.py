@@ -93,23 +93,25 @@ def test_path_window_refuses_too_many_pieces():
         PathWindow.sample(path, 16.0, pieces=4)
 
 
+@pytest.mark.parametrize("flare", [False, True])
 @pytest.mark.parametrize("scenario", ["eagle-cruise", "eagle-turn-left", "eagle-landing"])
-def test_desired_orientation_on_the_shim_is_appendix_b(scenario):
-    """desired_orientation_from_frame (numpy and CasADi) gives desired_orientation's quaternion."""
+def test_desired_orientation_on_the_shim_is_appendix_b(scenario, flare):
+    """desired_orientation_from_frame (numpy and CasADi, the flare a bool or a symbol) gives desired_orientation's quaternion."""
     path = load_scenario(scenario).path
     rng = numpy.random.default_rng(1)
-    T, K, S = casadi.MX.sym("t", 3), casadi.MX.sym("k", 3), casadi.MX.sym("s", 4)
+    T, K, S, F = casadi.MX.sym("t", 3), casadi.MX.sym("k", 3), casadi.MX.sym("s", 4), casadi.MX.sym("flare")
     for s1 in rng.uniform(0.0, path.length, 12):
         v0, v1 = rng.uniform(2.0, 15.0, 2)
         wind, previous = rng.normal(size=3), rng.normal(size=3)
-        expected = desired_orientation(path, s1, v0, v1, 0.3, wind=wind, previous_forward=previous)
+        expected = desired_orientation(path, s1, v0, v1, 0.3, wind=wind, previous_forward=previous, flare=flare)
         tangent, curvature, normal = path.frame(s1)
         fallback = facing_fallback(path, s1, previous)
-        got = desired_orientation_from_frame(tangent, curvature * normal, path.speed(s1), v0, v1, 0.3, wind=wind, fallback_heading=fallback)
+        got = desired_orientation_from_frame(tangent, curvature * normal, path.speed(s1), v0, v1, 0.3, wind=wind, fallback_heading=fallback, flare=flare)
         numpy.testing.assert_allclose(got, expected, atol=1e-14)
-        q = desired_orientation_from_frame(T, K, S[0], S[1], S[2], S[3], wind=wind, fallback_heading=fallback)
-        f = casadi.Function("q", [T, K, S], [q])
-        numpy.testing.assert_allclose(numpy.asarray(f(tangent, curvature * normal, [path.speed(s1), v0, v1, 0.3])).ravel(), expected, atol=1e-14)
+        for symbol, value in ((flare, []), (F, [float(flare)])):
+            q = desired_orientation_from_frame(T, K, S[0], S[1], S[2], S[3], wind=wind, fallback_heading=fallback, flare=symbol)
+            f = casadi.Function("q", [T, K, S] + ([F] if value else []), [q])
+            numpy.testing.assert_allclose(numpy.asarray(f(tangent, curvature * normal, [path.speed(s1), v0, v1, 0.3], *value)).ravel(), expected, atol=1e-14)
 
 
 def test_desired_orientation_on_the_shim_falls_back_on_a_vertical_path():

@@ -344,6 +344,21 @@ def test_braking_tilts_the_up_axis_back():
     numpy.testing.assert_allclose(up, [0, 0, 1], atol=1e-12)
 
 
+def test_a_flare_brakes_toward_the_paths_speed():
+    """flare=True: a_t from the bird's start speed to the path's, whatever the bird's own end speed; the paper's reading uses that."""
+    path = FlightPath([[0, 0, 10], [50, 0, 10]], [9.0, 9.0])
+    pitch = math.atan((12.0 - 9.0) / 0.5 / G)  # 12 m/s down to the path's 9 m/s within the 0.5 s window
+    for v_end in (12.0, 10.0, 7.0):  # not slowing, slowing less than the path asks, and more: the flare asks the same
+        _, _, up = axes(desired_orientation(path, 10.0, 12.0, v_end, 0.5, flare=True))
+        numpy.testing.assert_allclose(up, [-math.sin(pitch), 0.0, math.cos(pitch)], atol=1e-12)
+    _, _, up = axes(desired_orientation(path, 10.0, 12.0, 12.0, 0.5))  # the paper's: a bird that does not slow stays upright
+    numpy.testing.assert_allclose(up, [0, 0, 1], atol=1e-12)
+    _, _, up = axes(desired_orientation(path, 10.0, 8.0, 8.0, 0.5, flare=True))  # slower than the path: upright (R(.))
+    numpy.testing.assert_allclose(up, [0, 0, 1], atol=1e-12)
+    with pytest.raises(ParameterError, match="flare"):
+        desired_orientation(path, 10.0, 12.0, 12.0, 0.5, flare="yes")
+
+
 def test_bank_and_pitch_keep_the_heading():
     # Braking in a turn: up tilts inward and back; the heading stays the airspeed's.
     path = circle_arc(20.0, 0.5, n=160, speed=10.0, z=10.0)

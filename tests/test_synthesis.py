@@ -16,7 +16,7 @@ import pytest
 
 from workbench import synthesis
 from workbench.birds import load_bird
-from workbench.path import load_scenario
+from workbench.path import load_scenario, quaternion_to_matrix
 from workbench.simulate import build, schedule_parameters
 
 ITER = 8  # a few annealing iterations per beat: the loop's logic, not the optimum
@@ -290,6 +290,27 @@ def test_the_power_term_joins_e_and_is_fingerprinted(eagle_sim):
             synthesis.SynthesisSettings(power_weight=bad)
     with pytest.raises(synthesis.ParameterError, match="annealing"):
         synthesis.SynthesisSettings(power_weight=1.0, optimizer="ipopt")
+
+
+def test_the_flare_is_a_fingerprinted_setting_of_every_beats_judge(eagle_sim):
+    """SynthesisSettings.flare reaches BeatProblem and its judge: on a landing the desired orientation pitches up, only E_r and E_w move."""
+    settings = synthesis.SynthesisSettings(flare=True)
+    problem = synthesis.first_beat_problem(eagle_sim, "eagle-landing", settings)
+    paper = synthesis.first_beat_problem(eagle_sim, "eagle-landing")
+    assert problem.flare and not paper.flare
+    x = problem.x_start
+    traj = problem.simulate(x)
+    flared, plain = problem.evaluate(x, traj), paper.evaluate(x, traj)
+    nose_up = [float(np.degrees(np.arctan2(-R[0, 2], R[2, 2]))) for R in (quaternion_to_matrix(e.desired_orientation) for e in (flared, plain))]
+    assert nose_up[0] > nose_up[1] + 5.0  # the path slows from 11.9 m/s within the beat; the start beat slows less
+    for name in ("E_p", "E_v", "E_u", "E_f"):
+        assert getattr(flared.terms, name) == getattr(plain.terms, name)
+    assert flared.terms.E_r != plain.terms.E_r
+    assert problem.python_objective(x)[0] == pytest.approx(flared.total, rel=1e-12)
+    assert settings.fingerprint()["flare"] is True and "flare" not in synthesis.SynthesisSettings().fingerprint()
+    for bad in ("yes", 1, None):
+        with pytest.raises(synthesis.ParameterError, match="flare"):
+            synthesis.SynthesisSettings(flare=bad)
 
 
 def test_weights_replace_the_bird_files_and_judge_every_beat(tmp_path, eagle_sim):

@@ -44,6 +44,15 @@ It holds for forward flight well above the hovering range (``V ≳ V_mp / 2``)
 and leaves out the inertial power of flapping, which Pennycuick takes to be
 recovered elastically. :func:`workbench.results.beat_mechanical_power` is the
 model's counterpart: the positive work of its joint torques per second.
+
+:func:`path_demands` prices the path with it (``PathDemands.power``): the
+curve at the desired speed, its induced part times ``n_z²`` (lift beyond the
+weight in a turn or a pull-up costs induced power as its square), plus the
+along-track force's power ``F_t v`` (accelerating and climbing cost it,
+braking and descending give it back, down to 0: gliding). Its ratio to the
+curve's least, ``P_min`` at ``V_mp``, is ``summary()``'s
+``max_power_over_minimum_power``, taken where the curve holds (``v ≥ V_mp /
+2``). Steady cruise asks about 1; the bundled full paths' takeoffs ask 6-11.
 """
 
 from __future__ import annotations
@@ -107,6 +116,9 @@ class PathDemands:
     lift_coefficient_max: float
     drag_per_weight_max: numpy.ndarray  #: ½ ρ v² S c_d,max / (m g): the most braking a gliding wing gives
     stall_speed: numpy.ndarray  #: m/s, at that sample's load factor
+    power: numpy.ndarray  #: W, Pennycuick's power curve at v (induced power times n_z²) plus F_t v, at least 0
+    minimum_power: float  #: W, the curve's least, at the minimum-power speed V_mp
+    power_curve_holds: numpy.ndarray  #: where v ≥ V_mp / 2: the curve is a forward-flight model (below it, near-hovering)
 
     @property
     def beyond_gliding_lift(self) -> numpy.ndarray:
@@ -117,6 +129,11 @@ class PathDemands:
     def beyond_gliding_braking(self) -> numpy.ndarray:
         """Where the path brakes harder than the wing's largest drag can."""
         return -self.along_force_per_weight > self.drag_per_weight_max
+
+    @property
+    def power_over_minimum(self) -> numpy.ndarray:
+        """:attr:`power` over :attr:`minimum_power`: how many times the least power of steady flight the path asks."""
+        return self.power / self.minimum_power
 
     def time_beyond_gliding(self) -> float:
         """Seconds of the path (at its speeds) where gliding cannot give the lift or the braking asked for."""
@@ -137,6 +154,7 @@ class PathDemands:
             "max_braking_per_weight": float(max(-self.along_force_per_weight.min(), 0.0)),
             "least_gliding_lift_fraction": float(gliding_lift.min()),
             "time_beyond_gliding_s": self.time_beyond_gliding(),
+            "max_power_over_minimum_power": float(self.power_over_minimum[self.power_curve_holds].max()) if self.power_curve_holds.any() else None,
         }
 
 
@@ -172,6 +190,10 @@ def path_demands(bird, path, samples: int = 400, rho: float = AIR_DENSITY) -> Pa
     with numpy.errstate(divide="ignore"):
         cl_needed = numpy.where(dynamic > 0, lift / numpy.where(dynamic > 0, dynamic, 1.0), numpy.inf)
     load = lift / weight
+    curve = power_required(bird, numpy.maximum(speed, 1e-6), rho)
+    power = numpy.maximum(curve.induced * load**2 + curve.parasite + curve.profile + along * speed, 0.0)
+    v_mp = curve.minimum_power_speed
+    least = power_required(bird, v_mp, rho).total
     return PathDemands(
         bird=bird.name,
         path=path.name,
@@ -184,6 +206,9 @@ def path_demands(bird, path, samples: int = 400, rho: float = AIR_DENSITY) -> Pa
         lift_coefficient_max=cl_max,
         drag_per_weight_max=dynamic * coefficient_maximum(bird.drag) / weight,
         stall_speed=numpy.sqrt(2.0 * weight * load / (rho * area * cl_max)),
+        power=power,
+        minimum_power=float(least),
+        power_curve_holds=speed >= 0.5 * v_mp,
     )
 
 

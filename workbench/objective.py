@@ -465,7 +465,8 @@ class Evaluation:
 
 
 def evaluate(
-    trajectory, path, weights, mass, beats, starts, *, t0=None, s_hint=0.0, window=None, previous_forward=None, smoothing: Smoothing | None = None
+    trajectory, path, weights, mass, beats, starts, *, t0=None, s_hint=0.0, window=None, previous_forward=None, smoothing: Smoothing | None = None,
+    flare: bool = False,
 ) -> Evaluation:
     """Judge a rollout over one wingbeat window (§5.1): every term, weighted and summed.
 
@@ -494,6 +495,9 @@ def evaluate(
     smoothing : Smoothing, optional
         Judge with the smooth variant instead (:class:`Smoothing`; also the
         braking ramp of Appendix B). Default: the exact E of §5.1.
+    flare : bool
+        Appendix B's braking toward the path's speed (beyond the paper;
+        :func:`workbench.path.desired_orientation`). Default False.
     """
     from workbench.path import desired_orientation, desired_orientation_from_frame, facing_fallback
 
@@ -517,12 +521,12 @@ def evaluate(
     speed_start, speed_end = float(_numpy.linalg.norm(velocity[0])), float(_numpy.linalg.norm(velocity[-1]))
     wind_end = trajectory.wind[-1] if trajectory.wind is not None and len(trajectory.wind) else _numpy.zeros(3)
     if smoothing is None:
-        q_star = desired_orientation(path, s1, speed_start, speed_end, t[-1] - t[0], wind=wind_end, previous_forward=previous_forward)
+        q_star = desired_orientation(path, s1, speed_start, speed_end, t[-1] - t[0], wind=wind_end, previous_forward=previous_forward, flare=flare)
     else:
         tangent, curvature, normal = path.frame(s1)
         q_star = desired_orientation_from_frame(
             tangent, curvature * normal, path.speed(s1), speed_start, speed_end, t[-1] - t[0], wind=wind_end,
-            fallback_heading=facing_fallback(path, s1, previous_forward), ramp=lambda x: smooth_ramp(x, smoothing),
+            fallback_heading=facing_fallback(path, s1, previous_forward), ramp=lambda x: smooth_ramp(x, smoothing), flare=bool(flare),
         )  # fmt: skip
     start_angle = float(rotation_angle(quat[0], q_star))
 

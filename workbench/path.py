@@ -703,6 +703,7 @@ def desired_orientation(
     wind=(0.0, 0.0, 0.0),
     previous_forward=None,
     gravity=GRAVITY,
+    flare: bool = False,
 ) -> numpy.ndarray:
     """Desired trunk orientation ``q*_r(s1)`` at the end of a wingbeat (Appendix B).
 
@@ -716,6 +717,14 @@ def desired_orientation(
       braking of a bird slowing down (``R(x) = max(x, 0)``; speeding up is
       ignored, as in the paper), which tilts the up axis back;
     * ``-g``, so that level straight flight holds the trunk upright.
+
+    With ``flare`` (beyond the paper) ``a_t`` is the braking the path asks
+    for instead: ``-R(|q̇_p(t0)| - |v(s1)|) / (t1 - t0) · t``, from the
+    bird's speed at the start to the path's desired speed at ``s1``. The
+    paper's ``a_t`` is the bird's own slowing down, so a wingbeat that does
+    not brake is never asked to tilt back; with ``flare`` a bird faster than
+    its path is asked to pitch up, tilting its lift back to brake (a
+    landing's flare), by ``atan(|a_t| / g)`` in level flight.
 
     The forward axis (body x) is perpendicular to up with its horizontal part
     along the horizontal part of the desired airspeed ``v(s1) - wind``; body
@@ -739,6 +748,8 @@ def desired_orientation(
         bird's airspeed): Appendix B is undefined there.
     gravity : array_like (3,)
         m/s², world.
+    flare : bool
+        Brake toward the path's speed (above); default False, the paper's.
 
     Returns
     -------
@@ -767,9 +778,11 @@ def desired_orientation(
     wind = _as_vector(wind, "wind", "a finite wind vector (3,), m/s")
     g = _as_vector(gravity, "gravity", "a finite gravity vector (3,), m/s²")
 
+    if not isinstance(flare, (bool, numpy.bool_)):
+        raise ParameterError("flare", flare, "True or False")
     t, kappa, n = path.frame(s1)
     a_c = v1**2 * kappa * n
-    a_t = -max(v0 - v1, 0.0) / dt * t
+    a_t = -max(v0 - (float(path.speed(s1)) if flare else v1), 0.0) / dt * t
     a_star = a_c + a_t - g
     size = float(numpy.linalg.norm(a_star))
     up = a_star / size if size > 1e-9 else numpy.array([0.0, 0.0, 1.0])
@@ -904,7 +917,7 @@ def facing_fallback(path: FlightPath, s1: float, previous_forward=None) -> numpy
 
 
 def desired_orientation_from_frame(
-    tangent, curvature_vector, desired_speed, speed_start, speed_end, duration, *, wind=(0.0, 0.0, 0.0), fallback_heading=(1.0, 0.0, 0.0), gravity=GRAVITY, ramp=None
+    tangent, curvature_vector, desired_speed, speed_start, speed_end, duration, *, wind=(0.0, 0.0, 0.0), fallback_heading=(1.0, 0.0, 0.0), gravity=GRAVITY, ramp=None, flare=False
 ):
     """Appendix B's ``q*_r(s1)`` from the path's frame at ``s1``, on the shim (numpy or CasADi).
 
@@ -930,6 +943,9 @@ def desired_orientation_from_frame(
         (:func:`facing_fallback`: what :func:`desired_orientation` would try next).
     ramp : callable, optional
         ``R`` of the braking term (default ``max(x, 0)``; a smooth one for gradients).
+    flare : bool, or a CasADi 0/1
+        ``a_t`` brakes toward ``desired_speed`` instead of ``speed_end``
+        (:func:`desired_orientation`'s ``flare``); default False, the paper's.
 
     Returns
     -------
@@ -938,14 +954,15 @@ def desired_orientation_from_frame(
         :func:`desired_orientation` (to rounding) whenever that one's first
         or second facing candidate applies.
     """
-    symbolic = np.is_casadi(tangent, curvature_vector, wind, fallback_heading, desired_speed, speed_start, speed_end, duration)
+    symbolic = np.is_casadi(tangent, curvature_vector, wind, fallback_heading, desired_speed, speed_start, speed_end, duration, flare)
 
     def vector(v):  # every 3-vector in one form: numpy (3,), or CasADi rows (1, 3) if anything is CasADi
         v = _shim_vector(v)
         return _constant_like(v, casadi.DM()) if symbolic and not np.is_casadi(v) else v
 
     t, k, wind = vector(tangent), vector(curvature_vector), vector(wind)
-    braking = np.maximum(speed_start - speed_end, 0.0) if ramp is None else ramp(speed_start - speed_end)
+    target = np.where(flare, desired_speed, speed_end) if np.is_casadi(flare) else (desired_speed if flare else speed_end)
+    braking = np.maximum(speed_start - target, 0.0) if ramp is None else ramp(speed_start - target)
     a_star = np.scale(speed_end**2, k) - np.scale(braking / duration, t) - _constant_like(gravity, t)
     size = np.norm(a_star)
     lifted = size > 1e-9

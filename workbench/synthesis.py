@@ -43,6 +43,16 @@ Choices the paper leaves open (arguments of :class:`SynthesisSettings`):
   follow keeps flying as well as it can; its deviation is recorded per beat
   and beats farther than ``lost_distance`` from the path are reported.
 
+Beyond the paper, opt-in (the defaults are the paper's): ``weights``
+replacing Table 2's, ``power_weight`` (a mechanical power term,
+:meth:`BeatProblem.power_term`), ``time_step_multiple`` (a larger step) and
+``flare``: Appendix B's tangential deceleration ``a_t`` taken as the braking
+the path asks for, from the bird's speed at the window's start to the path's
+speed at ``s1``, instead of the bird's own slowing down
+(:func:`workbench.path.desired_orientation`). With the paper's reading a
+candidate that does not brake is never asked to pitch up, so E_r does not
+tell a landing bird to flare; with ``flare`` a bird faster than its path is.
+
 Determinism and checkpoints: beat ``k`` anneals with the seed
 ``SeedSequence([seed, k])``, and the loop's whole state is written after
 every beat (``checkpoint.npz``, atomically). A run killed at any moment
@@ -141,6 +151,9 @@ class SynthesisSettings:
     #: The simulator's step, times the bird file's ``time_step_s`` (Table 2); None: :data:`TIME_STEP_MULTIPLE` when
     #: :func:`synthesize` builds the simulator, a given simulator's own (:meth:`time_step`, :func:`synthesis_simulator`).
     time_step_multiple: float | None = None
+    #: Appendix B's braking toward the path's speed, so a bird faster than its path is asked to pitch up and brake
+    #: (beyond the paper, :func:`workbench.path.desired_orientation`); False: the paper's, the bird's own slowing down.
+    flare: bool = False
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
@@ -165,6 +178,9 @@ class SynthesisSettings:
         if self.power_weight and self.optimizer != "anneal":
             raise ParameterError("power_weight", self.power_weight, f"0 with optimizer {self.optimizer!r} (the power term is annealing's; the gradient optimizers judge §5.1's E)")
         object.__setattr__(self, "power_weight", float(self.power_weight))
+        if not isinstance(self.flare, (bool, _numpy.bool_)):
+            raise ParameterError("flare", self.flare, "True or False (False: the paper's Appendix B)")
+        object.__setattr__(self, "flare", bool(self.flare))
         m = self.time_step_multiple
         if m is not None:
             if isinstance(m, bool) or not isinstance(m, (int, float)) or not (math.isfinite(m) and 0 < m <= MAX_TIME_STEP_MULTIPLE):
@@ -187,6 +203,8 @@ class SynthesisSettings:
             d["weights"] = dict(self.weights)
         if not self.power_weight:  # the paper's E: as runs before this field
             d.pop("power_weight")
+        if not self.flare:  # the paper's Appendix B: as runs before this field
+            d.pop("flare")
         if d["time_step_multiple"] in (None, 1.0):  # Table 2's step: as runs before this field (the simulator's dt is in the key anyway)
             d.pop("time_step_multiple")
         return d
@@ -707,6 +725,7 @@ class BeatProblem:
     forward: _numpy.ndarray | None = None  #: facing to keep on vertical path stretches (Appendix B)
     weights: ObjectiveWeights | None = None  #: the objective's weights (``SynthesisSettings.objective_weights``); None: the bird file's
     power_weight: float = 0.0  #: w_P of :meth:`power_term` in :meth:`objective` (``SynthesisSettings.power_weight``)
+    flare: bool = False  #: Appendix B's braking toward the path's speed (``SynthesisSettings.flare``, beyond the paper)
     compiled_objective: bool = True  #: judge candidates in one compiled call where the simulator is compiled (:meth:`objective`)
 
     @property
@@ -767,7 +786,7 @@ class BeatProblem:
         traj = self.simulate(beat) if trajectory is None else trajectory
         beats, starts = ([self.prev, beat], [self.prev_start, self.T]) if self.prev is not None else ([beat], [self.T])
         w = self.objective_weights if weights is None else weights
-        return evaluate(traj, self.path, w, float(self.bird.mass), beats, starts, s_hint=0.0, window=self.window, previous_forward=self.forward)
+        return evaluate(traj, self.path, w, float(self.bird.mass), beats, starts, s_hint=0.0, window=self.window, previous_forward=self.forward, flare=self.flare)
 
     def power_term(self, trajectory: Trajectory) -> float:
         """The candidate's mean positive joint power over its rollout, per weight and the path's top speed (beyond the paper).
@@ -865,6 +884,7 @@ def _problem(sim, bird, scenario, path, wind, loop: _Loop, s_c, settings, symmet
         loop.forward,
         settings.objective_weights(bird),
         settings.power_weight,
+        settings.flare,
     )
 
 

@@ -125,6 +125,7 @@ class Parameters:
             "window": PathWindow.size(self.pieces, self.samples),
             "fallback": 3,  # facing heading where the airspeed is vertical (path.facing_fallback)
             "weights": 6,
+            "flare": 1,  # 1: Appendix B brakes toward the path's speed (BeatProblem.flare, beyond the paper)
             "sharpness": 1,
             "smooth": 1,  # 1: the optimized E is the smooth one (objective.Smoothing), 0: the exact one
         }
@@ -307,7 +308,9 @@ class BeatModel:
         out = []
         for smoothing in smoothings:
             ramp = (lambda x, sm=smoothing: smooth_ramp(x, sm)) if smoothing is not None else None
-            q_star = desired_orientation_from_frame(tangent, curvature, speed, speed_start, speed_end, duration, wind=wind_end, fallback_heading=f["fallback"], ramp=ramp)
+            q_star = desired_orientation_from_frame(
+                tangent, curvature, speed, speed_start, speed_end, duration, wind=wind_end, fallback_heading=f["fallback"], ramp=ramp, flare=f["flare"]
+            )  # fmt: skip
             terms = window_terms(
                 times, x_end[L.POSITION], velocity_end, x_start[L.QUATERNION].T, q_end.T, omega, torques,
                 upstroke_indicator(phase, alpha, smoothing), backward, point, speed * tangent, q_star,
@@ -351,6 +354,7 @@ class BeatModel:
             window=PathWindow.sample(problem.path, problem.window, self.layout.pieces, self.layout.samples).vector(),
             fallback=facing_fallback(problem.path, 0.0, problem.forward) if fallback is None else fallback,
             weights=(w.w_p, w.w_v, w.w_r, w.w_w, w.w_u, w.w_f),
+            flare=1.0 if problem.flare else 0.0,
             sharpness=smoothing.sharpness if smoothing is not None else 1.0,
             smooth=0.0 if smoothing is None else 1.0,
         )
@@ -468,7 +472,7 @@ def _round_half_even(x):
 
 
 #: Part of the candidate libraries' cache key: bump it when :class:`CandidateModel`'s graph changes meaning.
-CANDIDATE_VERSION = "candidate-2"
+CANDIDATE_VERSION = "candidate-3"
 
 _CANDIDATES: dict = {}
 _CANDIDATES_LOCK = threading.Lock()

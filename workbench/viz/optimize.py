@@ -206,7 +206,7 @@ def _judged(problem, x, sharpness):
     exact = problem.evaluate(x, traj).terms.as_array() * weights
     smooth = [
         evaluate(traj, problem.path, w, float(problem.bird.mass), beats, starts, s_hint=0.0, window=problem.window,
-                 previous_forward=problem.forward, smoothing=Smoothing(k)).terms.as_array() * weights
+                 previous_forward=problem.forward, smoothing=Smoothing(k), flare=problem.flare).terms.as_array() * weights
         for k in sharpness
     ]  # fmt: skip
     return exact, numpy.array(smooth)
