@@ -53,6 +53,26 @@ def test_bank_about_the_flight_path_ignores_a_nose_up_flare():
     assert results.bank_angles(stack, [[5.0, 0, 0], [5.0, 0, 0]]).shape == (2,)
 
 
+def test_bank_is_the_lift_axis_roll_whatever_the_angle_of_attack_and_sideslip():
+    """The wind-axes bank μ: a trunk turned from its wind axes by a sideslip β (about z) and an angle of attack α
+    (about y), even past 90° nose up, reads the μ its wind axes were banked by. The trunk's up axis seen along the
+    velocity does not: at α = 74°, β = 12° it is 20° away."""
+    rng = numpy.random.default_rng(11)
+    for _ in range(40):
+        bank, alpha, beta = rng.uniform(-175, 175), rng.uniform(-110, 110), rng.uniform(-60, 60)
+        climb, heading = rng.uniform(-60, 60), rng.uniform(-180, 180)
+        wind_axes = Rotation.from_euler("ZYX", [heading, -climb, bank], degrees=True)  # x along the velocity, banked by μ
+        trunk = wind_axes * Rotation.from_euler("z", beta, degrees=True) * Rotation.from_euler("y", -alpha, degrees=True)
+        velocity = wind_axes.apply([9.0, 0.0, 0.0])
+        assert results.bank_angles(trunk.as_quat(), velocity) == pytest.approx(bank, abs=1e-7)
+    flare = Rotation.from_euler("x", 5, degrees=True) * Rotation.from_euler("z", 12, degrees=True) * Rotation.from_euler("y", -74, degrees=True)
+    up = flare.apply([0.0, 0.0, 1.0])  # the earlier reading: the up axis's lean seen along the velocity (world x)
+    assert abs(numpy.degrees(numpy.arctan2(-up[1], up[2])) - 5.0) > 15.0
+    assert results.bank_angles(flare.as_quat(), [9.0, 0.0, 0.0]) == pytest.approx(5.0, abs=1e-9)
+    sideways = Rotation.from_euler("x", 30, degrees=True)  # flying along its own lateral axis: the up axis stands in
+    assert results.bank_angles(sideways.as_quat(), sideways.apply([0.0, 4.0, 0.0])) == pytest.approx(0.0, abs=1e-9)
+
+
 def _beats(s_values, frequencies=None, bounds=None):
     frequencies = frequencies if frequencies is not None else [3.0] * len(s_values)
     bounds = bounds if bounds is not None else [(0.1, 1.0)] * len(s_values)
@@ -90,6 +110,21 @@ def test_beats_at_a_duration_bound_count_only_cruise_beats(full_path):
     ]
     run = SimpleNamespace(beats=beats, path=full_path)
     assert results._at_bounds(run) == 3  # at lo, at hi, and within 0.1 % of lo; not 0.3 s, not the climb
+
+
+def test_trunk_turn_is_the_angle_turned_over_each_committed_stretch():
+    """∫|ω| dt by hand: |ω| = 2 + 4t rad/s (about a tilted axis, only the norm counts) over [0, 1] s, beats
+    committed from their restarts 0.3 and 0.7 s (the first from the flight's start)."""
+    from workbench.state import N_RIGID, StateLayout
+
+    times = numpy.linspace(0.0, 1.0, 101)
+    states = numpy.zeros((times.size, N_RIGID))
+    states[:, StateLayout.ANGULAR_VELOCITY] = (2.0 + 4.0 * times)[:, None] * numpy.array([0.6, 0.0, -0.8])
+    beats = [SimpleNamespace(restart=0.0), SimpleNamespace(restart=0.3), SimpleNamespace(restart=0.7)]
+    run = SimpleNamespace(trajectory=SimpleNamespace(times=times, states=states), beats=beats)
+    expected = numpy.degrees([0.6 + 2 * 0.3**2, 0.8 + 2 * (0.7**2 - 0.3**2), 0.6 + 2 * (1.0 - 0.7**2)])
+    assert results.trunk_turns(run) == pytest.approx(expected, rel=1e-9)
+    assert results.trunk_turns(SimpleNamespace(trajectory=run.trajectory, beats=[])).size == 0
 
 
 def _power_result(torques, rates, times, beats, velocity):
@@ -131,7 +166,7 @@ def _goal_summary(**changes):
         "scenario": "eagle-full", "status": "reached_end", "beats": 30, "beats_off_path": 0, "cruise_beats": 10,
         "cruise_beats_at_a_duration_bound": 1, "cruise_wingbeat_frequency_hz": 3.0, "reference": {"pennycuick_1996_hz": 2.857},
         "strouhal_number": 0.25, "final_speed_error_m_per_s": 0.9, "max_sink_below_path_m": 0.8, "max_bank_error_deg": 19.0,
-        "max_bank_deg": 45.0,
+        "max_bank_deg": 45.0, "max_trunk_turn_per_beat_deg": 60.0,
     }  # fmt: skip
     return summary | changes
 
@@ -158,6 +193,7 @@ def test_a_flight_within_every_goal_meets_them_all():
         ({"max_sink_below_path_m": 1.05}, "sink below the path (m)"),
         ({"max_bank_error_deg": 21.0}, "bank - path's (deg)"),
         ({"max_bank_deg": 93.0}, "bank (deg)"),
+        ({"max_trunk_turn_per_beat_deg": 390.0}, "trunk turn in a beat (deg)"),  # a somersault in one beat
         ({"status": "ended_off_path"}, "on the path"),
         ({"beats_off_path": 3}, "on the path"),
     ],

@@ -245,6 +245,15 @@ def test_a_climb_too_steep_is_reported_not_a_crash(tmp_path, eagle_sim):
         steps = (traj.times[:-1] >= b.start - 1e-9) & (traj.times[:-1] < b.start + b.duration - 1e-9)
         assert row["mechanical_power_w"] == pytest.approx(work[steps].sum() / b.duration, rel=1e-6)
     assert summary["cruise_power_over_pennycuick"] == pytest.approx(summary["cruise_mechanical_power_w"] / summary["pennycuick_power_w"])
+    # each beat's trunk turn (∫|ω| dt) against the angles between successive attitudes, from the quaternions alone
+    q = traj.quaternion
+    step_angle = np.degrees(2 * np.arccos(np.clip(np.abs((q[1:] * q[:-1]).sum(axis=1)), 0.0, 1.0)))
+    ends = [b.restart for b in result.beats[1:]] + [traj.times[-1]]
+    starts = [traj.times[0]] + ends[:-1]
+    for lo, hi, row in zip(starts, ends, summary["per_beat"]):
+        steps = (traj.times[1:] > lo + 1e-9) & (traj.times[1:] <= hi + 1e-9)
+        assert row["trunk_turn_deg"] == pytest.approx(step_angle[steps].sum(), rel=0.01)
+    assert summary["max_trunk_turn_per_beat_deg"] == max(row["trunk_turn_deg"] for row in summary["per_beat"])
 
 
 def test_annealing_finds_a_cruise_beat_that_flies(eagle_sim):

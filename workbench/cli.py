@@ -657,6 +657,10 @@ def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, 
         f"largest sink below the path {s['max_sink_below_path_m']:.2f} m"
         + _power_words(s)
     )
+    turn = s.get("max_trunk_turn_per_beat_deg")
+    if turn is not None and turn >= 180.0:
+        worst = max(s["per_beat"], key=lambda b: b["trunk_turn_deg"])
+        _say(f"the bird tumbles: its trunk turns {turn:.0f} deg within wingbeat {worst['index']} (t = {worst['start_s']:.2f} s); a bird's turns a few tens")
     if s["message"]:
         _say(s["message"])
     return written

@@ -329,14 +329,23 @@ def flight_segment(trajectory, start, end):
 def bank_angles(quaternions, velocities=None) -> _numpy.ndarray:
     """Bank (deg, left wing up positive) of trunk orientations (..., 4).
 
-    With ``velocities`` (..., 3, world): the bank about the flight path, the
-    angle of the trunk's up axis from the vertical, seen along the velocity
-    (the aircraft's velocity-axis bank: where the lift leans). It stays
-    meaningful when the bird pitches its nose up to brake, and reads 180° for
-    a bird on its back. Where a velocity is ~0 the trunk's forward axis
-    stands in for it. Without: the roll of yaw-pitch-roll (ZYX) angles, the
-    same for level flight, but arbitrary as the pitch nears ±90° (a 77°
-    nose-up flare can read as a 93° roll).
+    With ``velocities`` (..., 3, world): the wind-axes bank angle μ about the
+    flight path (the wind axes' heading χ, climb γ and bank μ of flight
+    mechanics, e.g. Stevens, Lewis & Johnson, *Aircraft Control and
+    Simulation*), the angle, seen along the velocity, of the lift axis from the
+    vertical plane through the velocity. The lift axis is the direction in
+    the trunk's plane of symmetry perpendicular to the velocity, ``v × y``
+    (``y`` the trunk's lateral axis). So neither the angle of attack nor the
+    sideslip changes it: a bird pitched nose up to brake, past 90° to its
+    velocity in a steep flare, reads its roll, and a bird on its back reads
+    180°. (The trunk's up axis seen along the velocity, the reading before
+    2026-12-25, is μ only at zero angle of attack: raven-full's landing
+    flare, 74° nose up with some sideslip, read 51° for a μ of 17°.) Where
+    a velocity is ~0 the trunk's forward axis stands in for it; where the
+    lateral axis lies along the velocity (a bird flying sideways) the up
+    axis stands in for the lift axis. Without: the roll of yaw-pitch-roll
+    (ZYX) angles, the same for level flight, but arbitrary as the pitch
+    nears ±90° (a 77° nose-up flare can read as a 93° roll).
     """
     q = _numpy.asarray(quaternions, dtype=float)
     x, y, z, w = _numpy.moveaxis(q, -1, 0)
@@ -350,8 +359,10 @@ def bank_angles(quaternions, velocities=None) -> _numpy.ndarray:
     size = _numpy.linalg.norm(left, axis=1, keepdims=True)
     left = _numpy.where(size > 1e-9, left / _numpy.where(size > 1e-9, size, 1.0), R[:, :, 1])  # a vertical path: the trunk's own left
     up = _numpy.cross(along, left)
-    trunk_up = R[:, :, 2]
-    bank = _numpy.degrees(_numpy.arctan2(-(trunk_up * left).sum(axis=1), (trunk_up * up).sum(axis=1)))
+    lift = _numpy.cross(along, R[:, :, 1])  # cos(sideslip) times the lift axis
+    sideways = _numpy.linalg.norm(lift, axis=1, keepdims=True) < 1e-6
+    lift = _numpy.where(sideways, R[:, :, 2], lift)
+    bank = _numpy.degrees(_numpy.arctan2(-(lift * left).sum(axis=1), (lift * up).sum(axis=1)))
     return bank.reshape(q.shape[:-1])
 
 
@@ -418,6 +429,26 @@ def sink_below_path(result, every_s: float = 0.01) -> float:
         s = float(path.closest(position, s_hint=s))
         worst = max(worst, float(_numpy.asarray(path.point(s), dtype=float)[2] - position[2]))
     return worst
+
+
+def trunk_turns(result) -> _numpy.ndarray:
+    """Per beat, how far the trunk turned over its committed stretch: ``∫|ω| dt`` (deg), from its restart to the next's.
+
+    §5.1 judges a beat's attitude at the window's end (E_r); in between only
+    E_w (Table 2's small w_w) sees it, so a beat can tumble and still end
+    near the desired attitude. A bird's trunk turns a few tens of degrees in
+    a beat (its heave and pitch within the stroke, plus the turn the path
+    asks for); a somersault or a roll-over is 180° or more.
+    """
+    traj = result.trajectory
+    times = _numpy.asarray(traj.times, dtype=float)
+    if not result.beats or times.size < 2:
+        return _numpy.zeros(len(result.beats))
+    rate = _numpy.linalg.norm(StateLayout.of(traj.states).angular_velocity(traj.states), axis=1)
+    turned = _numpy.concatenate([[0.0], _numpy.cumsum(0.5 * (rate[1:] + rate[:-1]) * _numpy.diff(times))])  # trapezoids
+    bounds = [times[0]] + [b.restart for b in result.beats[1:]] + [times[-1]]
+    at = _numpy.interp(bounds, times, turned)
+    return _numpy.degrees(_numpy.diff(at))
 
 
 def wingtip_heights(model, states) -> _numpy.ndarray:
@@ -542,6 +573,7 @@ def summarize(result) -> dict:
     lost = result.settings.lost_distance
     bank, desired_bank = bank_errors(result)
     power, _ = beat_mechanical_power(result)
+    turns = trunk_turns(result)
     summary = {
         "format_version": FORMAT_VERSION,
         "bird": result.bird,
@@ -568,6 +600,7 @@ def summarize(result) -> dict:
         "max_bank_deg": float(_numpy.abs(bank_angles(traj.quaternion, traj.velocity)).max()) if len(traj.times) else None,  # every sample
         "max_bank_error_deg": float(_numpy.abs(bank - desired_bank).max()) if bank.size else None,
         "max_sink_below_path_m": sink_below_path(result),
+        "max_trunk_turn_per_beat_deg": float(turns.max()) if turns.size else None,
         **cruise_power(result),
         "reference": result.reference,
         "per_beat": [
@@ -591,6 +624,7 @@ def summarize(result) -> dict:
                 "optimizer_status": b.optimizer_status,
                 "bank_deg": float(bank[i]),
                 "desired_bank_deg": float(desired_bank[i]),
+                "trunk_turn_deg": float(turns[i]),
                 "mechanical_power_w": float(power[i]),
             }
             for i, b in enumerate(result.beats)
@@ -627,7 +661,11 @@ def fidelity_goals(summary: dict) -> list[Goal]:
     scenarios named ``*-landing`` and ``*-full``; the sink below the path
     (at most 1 m) to takeoffs, perch departures and full paths; the path
     followed (the end reached, no beat off the path) and the bank (within
-    20 deg of the path's, never past 90 deg) to every flight.
+    20 deg of the path's, never past 90 deg) to every flight. Beyond the
+    issue's list, also to every flight: no beat tumbles, its trunk turning
+    less than 180 deg (:func:`trunk_turns`; a roll-over or a somersault
+    within a beat that still ends near the desired attitude, which §5.1's
+    end-point E_r does not see and bank alone misses in a planar flight).
     """
     name = str(summary.get("scenario", ""))
     cruise = int(summary.get("cruise_beats") or 0)
@@ -654,6 +692,7 @@ def fidelity_goals(summary: dict) -> list[Goal]:
         check("sink below the path (m)", number("max_sink_below_path_m"), "at most 1 m", lambda v: v <= 1.0, name.endswith(_TAKEOFF_KINDS)),
         check("bank - path's (deg)", bank_error, "within 20 deg", lambda v: v <= 20.0),
         check("bank (deg)", bank, "below 90 deg", lambda v: v < 90.0),
+        check("trunk turn in a beat (deg)", number("max_trunk_turn_per_beat_deg"), "below 180 deg (no tumbling)", lambda v: v < 180.0),
     ]
 
 
