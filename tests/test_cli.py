@@ -456,3 +456,11 @@ def test_new_bird_extra_drag_writes_the_table(tmp_path, capsys):
     assert load_bird(out).extra_drag is not None
     assert "--extra-drag" in out.read_text().splitlines()[2]  # the header's "Made with:" line
     capsys.readouterr()
+
+
+def test_fly_says_when_the_bird_tumbles():
+    beats = [{"index": 0, "start_s": 0.0, "trunk_turn_deg": 40.0}, {"index": 1, "start_s": 0.3, "trunk_turn_deg": 372.0}, {"index": 2, "start_s": 0.6, "trunk_turn_deg": 181.0}]
+    words = cli._tumble_words({"max_trunk_turn_per_beat_deg": 372.0, "per_beat": beats})
+    assert words.startswith("the bird tumbles: its trunk turns 372 deg within wingbeat 1 (t = 0.30 s)") and "2 of 3 wingbeats" in words
+    assert cli._tumble_words({"max_trunk_turn_per_beat_deg": 130.0, "per_beat": beats[:1]}) == ""
+    assert cli._tumble_words({"per_beat": []}) == ""  # a summary written before the measure

@@ -657,13 +657,25 @@ def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, 
         f"largest sink below the path {s['max_sink_below_path_m']:.2f} m"
         + _power_words(s)
     )
-    turn = s.get("max_trunk_turn_per_beat_deg")
-    if turn is not None and turn >= 180.0:
-        worst = max(s["per_beat"], key=lambda b: b["trunk_turn_deg"])
-        _say(f"the bird tumbles: its trunk turns {turn:.0f} deg within wingbeat {worst['index']} (t = {worst['start_s']:.2f} s); a bird's turns a few tens")
+    tumble = _tumble_words(s)
+    if tumble:
+        _say(tumble)
     if s["message"]:
         _say(s["message"])
     return written
+
+
+def _tumble_words(summary) -> str:
+    """What the command says when a beat tumbles (its trunk turns 180 deg or more, results.trunk_turns), else ""."""
+    turn = summary.get("max_trunk_turn_per_beat_deg")
+    if turn is None or turn < 180.0:
+        return ""
+    worst = max(summary["per_beat"], key=lambda b: b["trunk_turn_deg"])
+    tumbling = sum(b["trunk_turn_deg"] >= 180.0 for b in summary["per_beat"])
+    return (
+        f"the bird tumbles: its trunk turns {turn:.0f} deg within wingbeat {worst['index']} (t = {worst['start_s']:.2f} s), "
+        f"180 deg or more in {tumbling} of {len(summary['per_beat'])} wingbeats; a bird's turns a few tens"
+    )
 
 
 def _power_words(summary) -> str:
