@@ -437,7 +437,7 @@ def trunk_turns(result) -> _numpy.ndarray:
     §5.1 judges a beat's attitude at the window's end (E_r); in between only
     E_w (Table 2's small w_w) sees it, so a beat can tumble and still end
     near the desired attitude. A bird's trunk turns a few tens of degrees in
-    a beat (its heave and pitch within the stroke, plus the turn the path
+    a beat (pitching to and fro within the stroke, plus the turn the path
     asks for); a somersault or a roll-over is 180° or more.
     """
     traj = result.trajectory
