@@ -667,14 +667,16 @@ def _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, 
 
 def _tumble_words(summary) -> str:
     """What the command says when a beat tumbles (its trunk turns 180 deg or more, results.trunk_turns), else ""."""
+    from workbench.results import TUMBLE_DEG
+
     turn = summary.get("max_trunk_turn_per_beat_deg")
-    if turn is None or turn < 180.0:
+    if turn is None or turn < TUMBLE_DEG:
         return ""
     worst = max(summary["per_beat"], key=lambda b: b["trunk_turn_deg"])
-    tumbling = sum(b["trunk_turn_deg"] >= 180.0 for b in summary["per_beat"])
+    tumbling = sum(b["trunk_turn_deg"] >= TUMBLE_DEG for b in summary["per_beat"])
     return (
         f"the bird tumbles: its trunk turns {turn:.0f} deg within wingbeat {worst['index']} (t = {worst['start_s']:.2f} s), "
-        f"180 deg or more in {tumbling} of {len(summary['per_beat'])} wingbeats; a bird's turns a few tens"
+        f"{TUMBLE_DEG:.0f} deg or more in {tumbling} of {len(summary['per_beat'])} wingbeats; a bird's turns a few tens"
     )
 
 

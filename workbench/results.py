@@ -366,10 +366,15 @@ def bank_angles(quaternions, velocities=None) -> _numpy.ndarray:
     return bank.reshape(q.shape[:-1])
 
 
+def _committed_ends(result) -> list[float]:
+    """Where each beat's committed stretch ends: the next beat's restart, and the flight's end for the last beat."""
+    return [b.restart for b in result.beats[1:]] + [float(result.trajectory.times[-1])]
+
+
 def beat_end_states(result) -> _numpy.ndarray:
     """The state at the end of each beat's committed stretch (where its deviation and speed error are measured), (b, n_x)."""
     traj = result.trajectory
-    ends = [b.restart for b in result.beats[1:]] + [float(traj.times[-1])]
+    ends = _committed_ends(result)
     return traj.states[_numpy.clip(_numpy.searchsorted(traj.times, _numpy.array(ends) - 1e-9), 0, len(traj.times) - 1)]
 
 
@@ -431,6 +436,10 @@ def sink_below_path(result, every_s: float = 0.01) -> float:
     return worst
 
 
+#: A beat whose trunk turns this far (deg, :func:`trunk_turns`) tumbles: a roll-over or a somersault.
+TUMBLE_DEG = 180.0
+
+
 def trunk_turns(result) -> _numpy.ndarray:
     """Per beat, how far the trunk turned over its committed stretch: ``∫|ω| dt`` (deg), from its restart to the next's.
 
@@ -446,7 +455,7 @@ def trunk_turns(result) -> _numpy.ndarray:
         return _numpy.zeros(len(result.beats))
     rate = _numpy.linalg.norm(StateLayout.of(traj.states).angular_velocity(traj.states), axis=1)
     turned = _numpy.concatenate([[0.0], _numpy.cumsum(0.5 * (rate[1:] + rate[:-1]) * _numpy.diff(times))])  # trapezoids
-    bounds = [times[0]] + [b.restart for b in result.beats[1:]] + [times[-1]]
+    bounds = [times[0]] + _committed_ends(result)
     at = _numpy.interp(bounds, times, turned)
     return _numpy.degrees(_numpy.diff(at))
 
@@ -692,7 +701,7 @@ def fidelity_goals(summary: dict) -> list[Goal]:
         check("sink below the path (m)", number("max_sink_below_path_m"), "at most 1 m", lambda v: v <= 1.0, name.endswith(_TAKEOFF_KINDS)),
         check("bank - path's (deg)", bank_error, "within 20 deg", lambda v: v <= 20.0),
         check("bank (deg)", bank, "below 90 deg", lambda v: v < 90.0),
-        check("trunk turn in a beat (deg)", number("max_trunk_turn_per_beat_deg"), "below 180 deg (no tumbling)", lambda v: v < 180.0),
+        check("trunk turn in a beat (deg)", number("max_trunk_turn_per_beat_deg"), f"below {TUMBLE_DEG:.0f} deg (no tumbling)", lambda v: v < TUMBLE_DEG),
     ]
 
 
