@@ -192,6 +192,28 @@ def test_content_artists_leave_out_frames_labels_and_legends(two_lines):
     assert ax.get_legend() not in content and ax.title not in content and ax.patch not in content
 
 
+@pytest.mark.parametrize("channels", [4, 3], ids=["rgba", "rgb"])
+def test_the_png_encoder_is_lossless(channels):
+    """apps._png writes its own PNG: PIL must read back every byte, at every zlib level it is given."""
+    pixels = np.random.default_rng(0).integers(0, 256, (37, 53, channels), dtype=np.uint8)
+    pixels[10:20] = 255  # flat rows too, as a figure has
+    for level in (0, 1, 9):
+        back = np.asarray(Image.open(io.BytesIO(apps._png(pixels, level))))
+        assert back.shape == pixels.shape and np.array_equal(back, pixels), level
+
+
+def test_show_png_puts_one_image_widget_in_the_output_and_then_only_sets_its_bytes(capsys):
+    import ipywidgets as widgets
+
+    output = widgets.Output()
+    first, second = apps._png(np.zeros((4, 5, 4), np.uint8)), apps._png(np.full((4, 5, 4), 255, np.uint8))
+    apps.show_png(output, first)
+    image = output.figure_image
+    assert isinstance(image, widgets.Image) and image.format == "png" and image.value == first
+    apps.show_png(output, second)
+    assert output.figure_image is image and image.value == second  # the same widget: only the bytes travel
+
+
 # --- the app ---------------------------------------------------------------------------------
 
 

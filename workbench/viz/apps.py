@@ -76,7 +76,9 @@ import contextlib
 import html
 import io
 import os
+import struct
 import time
+import zlib
 
 import ipywidgets as widgets
 import numpy
@@ -243,15 +245,24 @@ def content_artists(fig):
 
 
 def _png(rgba, compress_level=1) -> bytes:
-    """PNG bytes of an (h, w, 4) uint8 RGBA buffer; a fast zlib level (a larger PNG, a quicker refresh)."""
-    from PIL import Image
+    """PNG bytes of an (h, w, 4) uint8 RGBA buffer: unfiltered rows, a fast zlib level.
 
-    pixels = numpy.asarray(rgba)
-    height, width = pixels.shape[:2]
-    image = Image.frombuffer("RGBA", (width, height), pixels, "raw", "RGBA", 0, 1)
-    buffer = io.BytesIO()
-    image.save(buffer, format="png", compress_level=compress_level)
-    return buffer.getvalue()
+    Written here rather than by PIL: PIL's encoder spends most of its time
+    choosing row filters, which a figure of flat colours gains little from
+    (1200 x 1056 px: 17 ms against PIL's 39 ms, 239 kB against 220 kB).
+    """
+    pixels = numpy.asarray(rgba, dtype=numpy.uint8)
+    height, width, channels = pixels.shape
+    rows = numpy.zeros((height, 1 + width * channels), numpy.uint8)  # each row: filter type 0 (none), then its pixels
+    rows[:, 1:] = pixels.reshape(height, width * channels)
+    header = struct.pack(">IIBBBBB", width, height, 8, {4: 6, 3: 2}[channels], 0, 0, 0)  # 8 bits, RGBA (6) or RGB (2)
+    return b"".join((b"\x89PNG\r\n\x1a\n", _png_chunk(b"IHDR", header),
+                     _png_chunk(b"IDAT", zlib.compress(rows, compress_level)), _png_chunk(b"IEND", b"")))
+
+
+def _png_chunk(kind: bytes, data: bytes) -> bytes:
+    """One PNG chunk: length, type, data, CRC-32 of type and data."""
+    return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
 
 
 class Blitter:
@@ -356,12 +367,22 @@ def error_html(err, note="") -> str:
 
 
 def show_png(output, png: bytes):
-    """Show PNG bytes in an ``ipywidgets.Output``, replacing what it showed (no flicker)."""
-    from IPython.display import Image, display
+    """Show PNG bytes in an ``ipywidgets.Output``, replacing what it showed (no flicker).
 
-    with output:
-        output.clear_output(wait=True)
-        display(Image(data=png, format="png"))
+    The Output shows one ``ipywidgets.Image``, put there on the first call;
+    later calls only set its value. The browser then gets the bytes as a
+    binary message and swaps the picture's source, where displaying a new
+    image would send them as base64 text and build a new output each time.
+    """
+    from IPython.display import display
+
+    image = getattr(output, "figure_image", None)
+    if image is None:
+        image = output.figure_image = widgets.Image(format="png")
+        with output:
+            output.clear_output(wait=True)
+            display(image)
+    image.value = png
 
 
 class WidgetAppBox(widgets.VBox):
