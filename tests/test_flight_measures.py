@@ -223,3 +223,50 @@ def test_goals_read_a_shipped_summary_file():
     assert ratio.met == (0.8 <= ratio.value <= 1.25)
     assert goals["sink below the path (m)"].value == summary["max_sink_below_path_m"]
     assert all(g.met is not None for g in goals.values()), "a full path: every goal applies"
+
+
+# --- the landing's speed, in v² -------------------------------------------------------------
+
+
+def _straight_flight(speeds, per_beat, start_speed=10.0):
+    """A Flight on a straight 30 m path (control points every metre) with the given speeds, beat ends and start speed."""
+
+    class Straight(results.Flight):
+        @property
+        def velocity(self):
+            return numpy.array([[start_speed, 0.0, 0.0]])
+
+    points = numpy.column_stack([numpy.arange(31.0), numpy.zeros(31), numpy.full(31, 5.0)])
+    arrays = {"path_points": points, "path_speeds": numpy.asarray(speeds, dtype=float)}
+    return Straight(arrays, {"scenario": "straight", "per_beat": [{"s_m": s, "speed_error_m_per_s": e} for s, e in per_beat]})
+
+
+def test_landing_budget_splits_the_end_error_into_what_was_carried_in_and_braking_short():
+    speeds = [10.0] * 21 + list(numpy.linspace(10.0, 2.0, 11)[1:])  # level at 10 m/s, then braking to 2 m/s over the last 10 m
+    budget = results.landing_speed_budget(_straight_flight(speeds, [(5.0, 0.2), (15.0, 0.6), (19.5, 1.0), (25.0, 2.5), (30.2, 4.0)]))
+    assert budget.onset_m == pytest.approx(20.0) and budget.length_m == pytest.approx(10.0)
+    assert (budget.path_speed_in, budget.path_speed_out, budget.speed_in, budget.speed_out) == pytest.approx((10.0, 2.0, 11.0, 6.0))
+    assert budget.braking_asked_g == pytest.approx((100 - 4) / (2 * 10 * 9.81))
+    assert budget.braking_made_g == pytest.approx((121 - 36) / (2 * 10 * 9.81))
+    # Braking exactly as asked from 11 m/s: 121 - 96 = 25 m²/s² left, 5 m/s at the end, 3 m/s of the final 4.
+    assert budget.carried_in_error == pytest.approx(3.0) and budget.end_error == pytest.approx(4.0)
+
+
+def test_landing_budget_of_a_path_braking_from_its_start_uses_the_start_speed():
+    speeds = list(numpy.linspace(12.0, 2.0, 31))
+    budget = results.landing_speed_budget(_straight_flight(speeds, [(10.0, 0.5), (30.0, 1.0)], start_speed=12.0))
+    assert budget.onset_m == 0.0 and budget.speed_in == 12.0 and budget.carried_in_error == pytest.approx(0.0, abs=1e-12)
+    assert budget.speed_out == pytest.approx(3.0)
+
+
+def test_no_landing_budget_where_the_path_does_not_end_braking():
+    assert results.landing_speed_budget(_straight_flight([10.0] * 31, [(15.0, 0.1), (30.0, 0.2)])) is None
+    assert results.landing_speed_budget(_straight_flight(list(numpy.linspace(2.0, 10.0, 31)), [(30.0, -1.0)])) is None  # a takeoff
+
+
+def test_landing_budget_of_a_shipped_full_flight_ends_at_its_summary_error():
+    budget = results.landing_speed_budget(Path(__file__).resolve().parents[1] / "lessons" / "data" / "flights" / "eagle-full")
+    summary = results.load(Path(__file__).resolve().parents[1] / "lessons" / "data" / "flights" / "eagle-full").summary
+    assert budget.end_error == pytest.approx(summary["final_speed_error_m_per_s"], abs=1e-12)
+    assert 0.0 < budget.braking_made_g < 1.5 and 0.0 < budget.braking_asked_g < 1.5
+    assert budget.path_speed_out < budget.speed_out < budget.speed_in

@@ -53,6 +53,8 @@ __all__ = [
     "positive_joint_work",
     "Goal",
     "fidelity_goals",
+    "LandingBudget",
+    "landing_speed_budget",
 ]
 
 #: Version of the results files this code writes (``flight.npz`` + ``summary.json``).
@@ -573,6 +575,70 @@ def _at_bounds(result) -> int:
         if c and (abs(b.duration - lo) <= 1e-3 * lo or abs(b.duration - hi) <= 1e-3 * hi):
             n += 1
     return n
+
+
+class LandingBudget(NamedTuple):
+    """Where a landing's speed error comes from, in ``v²`` (:func:`landing_speed_budget`). Speeds in m/s."""
+
+    onset_m: float  #: arc length where the path's last braking begins (its speed falls from there to the end)
+    length_m: float  #: that braking stretch's length, to the path's end
+    path_speed_in: float  #: the path's speed at the onset
+    path_speed_out: float  #: the path's speed at its end
+    speed_in: float  #: the bird's, at the last beat end at or before the onset (at the start, if the braking begins there)
+    speed_out: float  #: the bird's, at the last beat's end
+    braking_made_g: float  #: ``(speed_in² − speed_out²) / (2 L g)``: the mean braking the bird made
+    braking_asked_g: float  #: ``(path_speed_in² − path_speed_out²) / (2 L g)``
+    carried_in_error: float  #: the end error braking exactly as asked leaves: ``√(path_speed_out² + speed_in² − path_speed_in²) − path_speed_out``
+
+    @property
+    def end_error(self) -> float:
+        """``speed_out − path_speed_out``: the flight's final speed error."""
+        return self.speed_out - self.path_speed_out
+
+
+def landing_speed_budget(run) -> LandingBudget | None:
+    """The landing's speed error split into what the bird brought into the braking and how hard it braked (None if the path does not end braking).
+
+    Braking at the rate a path asks, the *kinetic energy* per unit mass a
+    bird has too much when the braking begins stays too much: an excess
+    ``v_bird² − v_path²`` at the onset leaves ``√(v_end² + excess) − v_end``
+    at the end, several m/s where the path ends slow. :attr:`LandingBudget.carried_in_error`
+    is that share; the rest of the final error is braking short of the
+    path's (:attr:`braking_made_g` against :attr:`braking_asked_g`, mean
+    decelerations over the stretch). The bird's speeds are read at the
+    beats' ends (``per_beat`` ``s_m`` and ``speed_error_m_per_s`` of the
+    summary), so the onset speed is that of up to one beat before the onset.
+
+    ``run``: a FlightResult, a results folder or a :class:`Flight`.
+    """
+    from workbench.feasibility import GRAVITY
+
+    flight = as_flight(run)
+    path, beats = flight.path, flight.summary.get("per_beat") or []
+    knots, speeds = _numpy.asarray(path.knots, dtype=float), _numpy.asarray(path.speeds, dtype=float)
+    k = len(speeds) - 1
+    while k > 0 and speeds[k - 1] > speeds[k] + 1e-9:
+        k -= 1
+    before = [b for b in beats if b["s_m"] <= knots[k] + 1e-9]
+    if k == len(speeds) - 1 or not beats or not (before or k == 0):
+        return None
+    length = float(knots[-1] - knots[k])
+    v_in, v_out = float(speeds[k]), float(speeds[-1])
+    # A path that brakes from its start (a landing scenario): the bird comes in at its start speed.
+    bird_in = v_in + float(before[-1]["speed_error_m_per_s"]) if before else float(_numpy.linalg.norm(flight.velocity[0]))
+    bird_out = v_out + float(beats[-1]["speed_error_m_per_s"])
+    per_g = 1.0 / (2.0 * length * GRAVITY)
+    return LandingBudget(
+        onset_m=float(knots[k]), length_m=length, path_speed_in=v_in, path_speed_out=v_out, speed_in=bird_in, speed_out=bird_out,
+        braking_made_g=(bird_in**2 - bird_out**2) * per_g, braking_asked_g=(v_in**2 - v_out**2) * per_g,
+        carried_in_error=_carried_in(bird_in**2 - v_in**2, v_out),
+    )
+
+
+def _carried_in(excess, v_out) -> float:
+    """``√(v_out² + excess) − v_out`` (0 if the bird could stop first), written as ``(a² − b²) / (a + b)``: exactly 0 for no excess."""
+    a = math.sqrt(max(v_out**2 + excess, 0.0))
+    return float((a * a - v_out**2) / (a + v_out)) if a + v_out > 0 else 0.0
 
 
 def summarize(result) -> dict:
