@@ -245,7 +245,7 @@ def content_artists(fig):
 
 
 def _png(rgba, compress_level=1) -> bytes:
-    """PNG bytes of an (h, w, 4) uint8 RGBA buffer: unfiltered rows, a fast zlib level.
+    """PNG bytes of an (h, w, 4) RGBA or (h, w, 3) RGB uint8 buffer: unfiltered rows, a fast zlib level.
 
     Written here rather than by PIL: PIL's encoder spends most of its time
     choosing row filters, which a figure of flat colours gains little from
