@@ -619,14 +619,18 @@ def landing_speed_budget(run) -> LandingBudget | None:
     k = len(speeds) - 1
     while k > 0 and speeds[k - 1] > speeds[k] + 1e-9:
         k -= 1
-    before = [b for b in beats if b["s_m"] <= knots[k] + 1e-9]
-    if k == len(speeds) - 1 or not beats or not (before or k == 0):
-        return None
-    length = float(knots[-1] - knots[k])
+    if k == len(speeds) - 1 or not beats:
+        return None  # the path does not end braking, or no beat was flown
     v_in, v_out = float(speeds[k]), float(speeds[-1])
-    # A path that brakes from its start (a landing scenario): the bird comes in at its start speed.
-    bird_in = v_in + float(before[-1]["speed_error_m_per_s"]) if before else float(_numpy.linalg.norm(flight.velocity[0]))
+    before = [b for b in beats if b["s_m"] <= knots[k] + 1e-9]
+    if before:
+        bird_in = v_in + float(before[-1]["speed_error_m_per_s"])
+    elif k == 0:  # a path that brakes from its start (a landing scenario): the bird comes in at its start speed
+        bird_in = float(_numpy.linalg.norm(flight.velocity[0]))
+    else:
+        return None  # no beat ended before the onset to read the bird's speed at
     bird_out = v_out + float(beats[-1]["speed_error_m_per_s"])
+    length = float(knots[-1] - knots[k])
     per_g = 1.0 / (2.0 * length * GRAVITY)
     return LandingBudget(
         onset_m=float(knots[k]), length_m=length, path_speed_in=v_in, path_speed_out=v_out, speed_in=bird_in, speed_out=bird_out,
