@@ -17,7 +17,10 @@ section; ``--json`` prints one JSON object instead of tables:
 ``{"load_average_start", "load_average_end", "cpus", "iterations",
 "one_beat": {bird: ...}, "full": {bird: {"wall_time_s", "cpu_time_s",
 "cpu_per_wall", "speedup_vs_table2", "max_deviation_m",
-"final_speed_error_m_per_s", ...}}, "shipped": {...}}``. ``cpu_time_s`` is
+"final_speed_error_m_per_s", "evaluations", ...}}, "shipped": {...}}``
+(``evaluations``: the simulations annealing made over the path, the
+speculative ones included; a candidate already judged from its point is
+not simulated again, :mod:`workbench.anneal`). ``cpu_time_s`` is
 the process's CPU time (all threads) over the run: ``cpu_per_wall`` near 2
 means both cores were busy.
 
@@ -98,6 +101,8 @@ def _figures(s: dict, wall: float | None = None) -> dict:
         "wall_min": wall / 60,
         "paper_min": s["reference"]["paper_optimization_time_min"],
         "speedup_vs_table2": paper_s / wall,
+        # the simulations annealing made, speculative ones included (a candidate already judged from its point is not simulated again)
+        "evaluations": int(sum(b["evaluations"] for b in s["per_beat"])),
     }
 
 

@@ -94,6 +94,63 @@ def test_parallel_variant_gives_the_sequential_result(workers):
     assert par.evaluations >= seq.evaluations  # speculative candidates are wasted when a move is accepted
 
 
+def corner(x):
+    """A bowl whose minimum is outside the box, beyond the upper bound of every entry: the search pushes against the bounds."""
+    d = np.asarray(x) - 1.3
+    return float(d @ d), np.array([float(d @ d)])
+
+
+def near_the_bound(x):
+    """A bowl whose minimum, 0.95 in every entry, is just inside the upper bound: moves clipped to 1 are all worse."""
+    d = np.asarray(x) - 0.95
+    return float(d @ d), np.array([float(d @ d)])
+
+
+def _new_per_point(history, x0):
+    """The proposals a run must judge: per point, its distinct candidates other than the point; and the moves made."""
+    point, seen, new, moves = x0.tobytes(), set(), 0, 0
+    for c, ok in zip(history.candidates, history.accepted):
+        key = c.tobytes()
+        if key != point and key not in seen:
+            seen.add(key)
+            new += 1
+        if ok and key != point:
+            point, seen, moves = key, set(), moves + 1
+    return new, moves
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+@pytest.mark.parametrize(
+    "objective, x0, T0",
+    [(corner, X0, None), (near_the_bound, np.full(5, 0.95), 0.0)],
+    ids=["the point clipped onto itself", "rejected clipped candidates again"],
+)
+def test_a_candidate_already_judged_from_its_point_is_not_judged_again(objective, x0, T0, workers):
+    """Moves clipped at a bound give the point itself, or a rejected candidate again: no call, its value, the run unchanged."""
+    calls = []
+
+    def counted(x):
+        calls.append(np.array(x))
+        return objective(x)
+
+    r = sa.anneal(counted, x0, LO, HI, iterations=600, seed=4, workers=workers, initial_temperature=T0)
+    h = r.history
+    new, moves = _new_per_point(h, x0)
+    assert 600 - new > 100  # a sixth of the proposals or more were judged already
+    assert r.evaluations == len(calls)
+    if workers == 1:
+        assert len(calls) == 1 + new
+    else:  # each move that changes the point wastes at most one speculative candidate
+        assert 1 + new <= len(calls) <= 1 + new + moves
+    # every value is the objective's at its candidate, as if each had been judged
+    np.testing.assert_array_equal(h.values, [objective(c)[0] for c in h.candidates])
+    np.testing.assert_array_equal(h.terms[:, 0], h.values)
+    seq = sa.anneal(objective, x0, LO, HI, iterations=600, seed=4, initial_temperature=T0)
+    for field in ("candidates", "values", "accepted", "current", "best"):
+        np.testing.assert_array_equal(getattr(h, field), getattr(seq.history, field), err_msg=field)
+    assert r.x.tobytes() == seq.x.tobytes()
+
+
 def test_non_finite_candidates_are_rejected():
     def sometimes_diverges(x):
         return (math.inf, np.array([math.inf])) if x[0] > 0.95 else (float(np.sum((x - 0.2) ** 2)), np.array([0.0]))

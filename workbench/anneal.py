@@ -33,6 +33,14 @@ judges a candidate in one compiled call made through ``ctypes``, which
 releases the GIL while it runs (:class:`workbench.compiled.NativeFunction`),
 so no Python holding the GIL is left between the threads' candidates
 (before, the Python objective and path look-ups were a third of each).
+
+A candidate already judged from the current point is not judged again:
+E is deterministic, so its value is known. That is a move clipped at a
+bound its parameter already sits on (the candidate is the point itself,
+and Metropolis's level move leaves the point where it was), or clipped to
+the bound a rejected candidate was clipped to. The speculative batch skips
+over such proposals, and a level move does not end it. The result is the
+one that judges every proposal, bit for bit.
 """
 
 from __future__ import annotations
@@ -151,7 +159,31 @@ class AnnealResult:
     terms_start: _numpy.ndarray
     initial_temperature: float
     history: AnnealHistory
-    evaluations: int  #: objective calls, speculative ones included
+    evaluations: int  #: objective calls, speculative ones included (a candidate already judged from the same point is not judged again)
+
+
+def _next_proposals(x, k, workers, picks, offsets, lower, upper, judged):
+    """Iterations ``k, k+1, ...`` proposed from ``x``, up to ``workers`` new ones to judge.
+
+    Returns the iterations, their proposals' keys (``tobytes``) and the new
+    proposals to judge, each once. ``judged`` maps the keys of the
+    candidates already judged from ``x`` (``x`` itself among them) to their
+    ``(E, terms)``: a proposal found there is not judged again (E is
+    deterministic). That is a move clipped at a bound its parameter already
+    sits on (the proposal is ``x``), or clipped to the bound a rejected
+    candidate was clipped to.
+    """
+    batch, keys, judge = [], [], {}
+    for j in range(k, picks.size):
+        if len(judge) == workers:
+            break
+        y = propose(x, picks[j], offsets[j], lower, upper)
+        key = y.tobytes()
+        if key not in judged:
+            judge.setdefault(key, y)
+        batch.append(j)
+        keys.append(key)
+    return batch, keys, judge
 
 
 def _split(result):
@@ -252,25 +284,32 @@ def anneal(
 
     x, value = x0.copy(), value0
     best_x, best_value, best_terms = x0.copy(), value0, terms0
+    judged = {x.tobytes(): (value0, terms0)}  # the candidates judged from the current point, by their bytes
     evaluations = 0 if start is not None else 1
     pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
     try:
         k = 0
         while k < iterations:
-            batch = list(range(k, min(k + workers, iterations)))
-            proposals = [propose(x, picks[j], offsets[j], lower, upper) for j in batch]
-            if pool is None:
-                results = [_split(objective(proposals[0]))]
+            batch, keys, judge = _next_proposals(x, k, workers, picks, offsets, lower, upper, judged)
+            new = list(judge.values())
+            if pool is None or len(new) == 1:
+                results = [_split(objective(y)) for y in new]
             else:
-                results = [_split(r) for r in pool.map(objective, proposals)]
-            evaluations += len(batch)
-            for j, y, (v, tm) in zip(batch, proposals, results):
+                results = [_split(r) for r in pool.map(objective, new)]
+            evaluations += len(new)
+            for key, y, (v, tm) in zip(judge, new, results):
                 if tm.size != n_terms:
                     raise ParameterError("objective", f"{tm.size} terms", f"{n_terms} terms every call, as at x0")
+                judged[key] = (v, tm)
+            x_key = x.tobytes()
+            for j, key in zip(batch, keys):
+                v, tm = judged[key]
+                y = _numpy.frombuffer(key).copy()
                 cand[j], values[j], terms[j] = y, v, tm
                 ok = metropolis_accept(v - value, temps[j], uniforms[j])
                 accepted[j] = ok
-                if ok:
+                moved = ok and key != x_key
+                if moved:
                     x, value = y, v
                     if v < best_value:
                         best_x, best_value, best_terms = y.copy(), v, tm
@@ -278,7 +317,8 @@ def anneal(
                 if callback is not None:
                     callback(j, y, v, ok, temps[j], best_value)
                 k = j + 1
-                if ok:  # the later speculative candidates started from the old point: discard them
+                if moved:  # the later speculative candidates started from the old point: discard them
+                    judged = {key: (v, tm)}
                     break
     finally:
         if pool is not None:
