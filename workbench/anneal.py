@@ -165,25 +165,24 @@ class AnnealResult:
 def _next_proposals(x, k, workers, picks, offsets, lower, upper, judged):
     """Iterations ``k, k+1, ...`` proposed from ``x``, up to ``workers`` new ones to judge.
 
-    Returns the iterations, their proposals' keys (``tobytes``) and the new
-    proposals to judge, each once. ``judged`` maps the keys of the
-    candidates already judged from ``x`` (``x`` itself among them) to their
-    ``(E, terms)``: a proposal found there is not judged again (E is
+    Returns the iterations, their proposals, and the new proposals to judge
+    by their bytes (each once). ``judged`` maps the bytes of the candidates
+    already judged from ``x`` (``x`` itself among them) to their ``(E,
+    terms)``: a proposal found there is not judged again (E is
     deterministic). That is a move clipped at a bound its parameter already
     sits on (the proposal is ``x``), or clipped to the bound a rejected
     candidate was clipped to.
     """
-    batch, keys, judge = [], [], {}
+    batch, proposals, judge = [], [], {}
     for j in range(k, picks.size):
         if len(judge) == workers:
             break
         y = propose(x, picks[j], offsets[j], lower, upper)
-        key = y.tobytes()
-        if key not in judged:
-            judge.setdefault(key, y)
+        if y.tobytes() not in judged:
+            judge.setdefault(y.tobytes(), y)
         batch.append(j)
-        keys.append(key)
-    return batch, keys, judge
+        proposals.append(y)
+    return batch, proposals, judge
 
 
 def _split(result):
@@ -290,25 +289,25 @@ def anneal(
     try:
         k = 0
         while k < iterations:
-            batch, keys, judge = _next_proposals(x, k, workers, picks, offsets, lower, upper, judged)
+            batch, proposals, judge = _next_proposals(x, k, workers, picks, offsets, lower, upper, judged)
             new = list(judge.values())
             if pool is None or len(new) == 1:
                 results = [_split(objective(y)) for y in new]
             else:
                 results = [_split(r) for r in pool.map(objective, new)]
             evaluations += len(new)
-            for key, y, (v, tm) in zip(judge, new, results):
+            for key, (v, tm) in zip(judge, results):
                 if tm.size != n_terms:
                     raise ParameterError("objective", f"{tm.size} terms", f"{n_terms} terms every call, as at x0")
                 judged[key] = (v, tm)
             x_key = x.tobytes()
-            for j, key in zip(batch, keys):
+            for j, y in zip(batch, proposals):
+                key = y.tobytes()
                 v, tm = judged[key]
-                y = _numpy.frombuffer(key).copy()
                 cand[j], values[j], terms[j] = y, v, tm
                 ok = metropolis_accept(v - value, temps[j], uniforms[j])
                 accepted[j] = ok
-                moved = ok and key != x_key
+                moved = ok and key != x_key  # a level move to the point itself leaves it where it was
                 if moved:
                     x, value = y, v
                     if v < best_value:
