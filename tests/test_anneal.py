@@ -119,6 +119,24 @@ def _new_per_point(history, x0):
     return new, moves
 
 
+def _judging_every_proposal(objective, x0, iterations, seed, T0):
+    """§5.2's loop written out plainly, every proposal simulated, from the same random numbers drawn in anneal's order: the accepted flags."""
+    rng = np.random.default_rng(seed)
+    picks = rng.integers(0, x0.size, size=iterations)
+    offsets = rng.uniform(-sa.STEP, sa.STEP, size=iterations) * (HI - LO)[picks]
+    uniforms = rng.random(size=iterations)
+    x, value = x0, objective(x0)[0]
+    temps = sa.temperature(np.arange(iterations), sa.TEMPERATURE_SCALE * abs(value) if T0 is None else T0)
+    accepted = []
+    for j in range(iterations):
+        y = sa.propose(x, picks[j], offsets[j], LO, HI)
+        v = objective(y)[0]
+        accepted.append(sa.metropolis_accept(v - value, temps[j], uniforms[j]))
+        if accepted[-1]:
+            x, value = y, v
+    return np.array(accepted), x
+
+
 @pytest.mark.parametrize("workers", [1, 2])
 @pytest.mark.parametrize(
     "objective, x0, T0",
@@ -149,6 +167,9 @@ def test_a_candidate_already_judged_from_its_point_is_not_judged_again(objective
     for field in ("candidates", "values", "accepted", "current", "best"):
         np.testing.assert_array_equal(getattr(h, field), getattr(seq.history, field), err_msg=field)
     assert r.x.tobytes() == seq.x.tobytes()
+    accepted, last = _judging_every_proposal(objective, x0, 600, 4, T0)
+    np.testing.assert_array_equal(h.accepted, accepted)  # the same walk as the loop that simulates every proposal
+    np.testing.assert_array_equal(h.candidates[h.accepted][-1] if h.accepted.any() else x0, last)  # and the same last point
 
 
 def test_non_finite_candidates_are_rejected():
