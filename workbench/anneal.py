@@ -178,8 +178,9 @@ def _next_proposals(x, k, workers, picks, offsets, lower, upper, judged):
         if len(judge) == workers:
             break
         y = propose(x, picks[j], offsets[j], lower, upper)
-        if y.tobytes() not in judged:
-            judge.setdefault(y.tobytes(), y)
+        key = y.tobytes()
+        if key not in judged:
+            judge.setdefault(key, y)
         batch.append(j)
         proposals.append(y)
     return batch, proposals, judge

@@ -451,10 +451,12 @@ class CandidateModel(BeatModel):
         active = _ca.Function("candidate_step", [x, pp, t, w], [_ca.densify(x1), _ca.densify(y)])
         idle = _ca.Function("candidate_idle", [x, pp, t, w], [x, _ca.MX.zeros(N_Y, 1)])
         gated = _ca.Function.if_else("candidate_gated", active, idle)
-        ok = _ca.sum1(_ca.fabs(x) <= bound) == sim.n_x  # every state within the bound; a sum, not mmin's n_x calls of fmin a step
-        body = _ca.Function("candidate_body", [on, x, pp, t, w], gated(on * ok, x, pp, t, w))
+        def within(state):  # every state within the bound: a sum, where mmin compiles to n_x calls of fmin a step
+            return _ca.sum1(_ca.fabs(state) <= bound) == sim.n_x
+
+        body = _ca.Function("candidate_body", [on, x, pp, t, w], gated(on * within(x), x, pp, t, w))
         X, Y = body.mapaccum("candidate_steps", N, [1], [0])(k < n, x_start, _ca.repmat(p, 1, N), t_steps, winds)
-        diverged = 1 - _ca.mmin(_ca.fabs(X[:, -1]) <= bound)
+        diverged = 1 - within(X[:, -1])
         times = f["t_s"] + dt * _ca.fmin(_ca.DM(list(range(N + 1))), n)
         return _ca.horzcat(x_start, X), Y, times, t_steps.T, beat, p, (n, diverged, winds)
 
