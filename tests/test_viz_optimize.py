@@ -187,6 +187,9 @@ def test_bad_runs_and_files_are_refused(problem, tmp_path):
 def test_traces_and_table_of_the_shipped_runs(shipped):
     table = vo.runs_table(shipped)
     assert list(table.index) == list(shipped.results) and (table["E (exact)"] <= table["E of the start"]).all()
+    for name, r in shipped.results.items():  # the history's length and the calls made are different counts (speculative, skipped)
+        assert table.loc[name, "candidates judged"] == len(r.history) and table.loc[name, "simulations"] == r.evaluations
+    assert table.loc["anneal", "simulations"] != table.loc["anneal", "candidates judged"]
     fig = vo.plot_optimizer_traces(shipped)
     assert len(fig.axes) == 2
     labels = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]

@@ -1024,7 +1024,14 @@ def load_runs(path) -> OptimizerRuns:
 
 
 def runs_table(runs: OptimizerRuns):
-    """One row per optimizer: its exact E, the wall time, the evaluations, where u_T ended (a pandas DataFrame)."""
+    """One row per optimizer: its exact E, the wall time, the candidates judged and simulated, where u_T ended (a pandas DataFrame).
+
+    "candidates judged" is the length of the history (every value the
+    optimizer compared); "simulations" the objective calls made
+    (``OptimizerResult.evaluations``): more with the speculative annealing's
+    wasted candidates and IPOPT's extra judged points, fewer where annealing
+    met a candidate already judged from its point and took its stored E.
+    """
     import pandas
 
     i_T = runs.names.index("uT")
@@ -1036,7 +1043,8 @@ def runs_table(runs: OptimizerRuns):
             "E of the start": float(r.value_start),
             "wall time (s)": float(h.wall_times[-1]) if len(h) else 0.0,
             "setup (s)": float(runs.setup_seconds.get(name, 0.0)),
-            "evaluations": len(h),
+            "candidates judged": len(h),
+            "simulations": int(r.evaluations),
             "with gradient": int(r.gradient_evaluations),
             "u_T (s)": float(r.x[i_T]),
             "u_T at a bound": runs.at_bound(name) or "no",
@@ -1154,14 +1162,14 @@ def _runs_html(runs: OptimizerRuns, title: str) -> str:
     i_T = runs.names.index("uT")
     rows = "".join(
         f"<tr><td>{name}</td><td><b>{r.value:.4g}</b></td><td>{r.history.wall_times[-1] if len(r.history) else 0.0:.1f}</td>"
-        f"<td>{runs.setup_seconds.get(name, 0.0):.1f}</td><td>{len(r.history)}</td><td>{r.gradient_evaluations}</td>"
+        f"<td>{runs.setup_seconds.get(name, 0.0):.1f}</td><td>{len(r.history)}</td><td>{r.evaluations}</td><td>{r.gradient_evaluations}</td>"
         f"<td>{r.x[i_T] * 1000:.0f}{' (' + runs.at_bound(name) + ' bound)' if runs.at_bound(name) else ''}</td><td>{r.status}</td></tr>"
         for name, r in runs.results.items()
     )
     return (
         f"<b>{title}</b> (E of the start {runs.value_start:.4g}; {runs.settings.get('mode', '')}; {runs.note})"
         "<table style='font-size:90%'><tr><th>optimizer</th><th>exact E</th><th>wall time (s)</th><th>setup (s)</th>"
-        f"<th>evaluations</th><th>with gradient</th><th>u_T (ms)</th><th>status</th></tr>{rows}</table>"
+        f"<th>candidates judged</th><th>simulations</th><th>with gradient</th><th>u_T (ms)</th><th>status</th></tr>{rows}</table>"
     )
 
 
