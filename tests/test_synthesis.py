@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import signal
@@ -320,6 +321,49 @@ def test_the_flare_is_a_fingerprinted_setting_of_every_beats_judge(eagle_sim):
     for bad in ("yes", 1, None):
         with pytest.raises(synthesis.ParameterError, match="flare"):
             synthesis.SynthesisSettings(flare=bad)
+
+
+def test_path_braking_is_the_mean_deceleration_the_path_asks_ahead():
+    """path_braking: (v0² - v1²) / (2 L g), L two periods' travel cut at the path's end; 0 where the speed holds or grows."""
+    from workbench.path import FlightPath
+
+    slowing = FlightPath(np.array([[0.0, 0, 0], [10.0, 0, 0], [20.0, 0, 0]]), np.array([12.0, 7.0, 2.0]))  # v(s) = 12 - s / 2
+    # from s = 0: L = 12 m/s x 2 x 0.25 s = 6 m, v1 = 9 m/s
+    assert synthesis.path_braking(slowing, 0.0, 0.25) == pytest.approx((144.0 - 81.0) / (2 * 6.0 * 9.81), rel=1e-9)
+    # from s = 19 (v0 = 2.5): 1.25 m ahead would pass the end; cut at 1 m, v1 = 2
+    assert synthesis.path_braking(slowing, 19.0, 0.25) == pytest.approx((6.25 - 4.0) / (2 * 1.0 * 9.81), rel=1e-9)
+    assert synthesis.path_braking(slowing, 20.0, 0.25) == 0.0
+    rising = FlightPath(np.array([[0.0, 0, 0], [10.0, 0, 0], [20.0, 0, 0]]), np.array([2.0, 7.0, 12.0]))
+    assert synthesis.path_braking(rising, 5.0, 0.25) == 0.0
+    assert synthesis.path_braking(load_scenario("eagle-cruise").path, 3.0, 0.35) == 0.0
+    landing = load_scenario("eagle-landing").path
+    assert 0.5 < synthesis.path_braking(landing, 0.0, 1.0 / 2.9) < 1.0  # 11.9 -> 2.5 m/s in 12 m
+
+
+def test_the_braking_speed_weight_firms_w_v_only_where_the_path_brakes(eagle_sim):
+    """SynthesisSettings.braking_speed_weight: w_v x K where the path brakes 0.25 g or more, a share below, Table 2's elsewhere; both judges."""
+    from workbench.path import FlightPath
+
+    table2 = load_bird("eagle").weights
+    settings = synthesis.SynthesisSettings(braking_speed_weight=10)
+    landing = synthesis.first_beat_problem(eagle_sim, "eagle-landing", settings)
+    paper = synthesis.first_beat_problem(eagle_sim, "eagle-landing")
+    cruise = synthesis.first_beat_problem(eagle_sim, "eagle-cruise", settings)
+    assert landing.objective_weights == dataclasses.replace(table2, w_v=10 * table2.w_v)
+    assert paper.objective_weights == table2 and cruise.objective_weights == table2
+    x = landing.x_start
+    (E, terms), (E0, terms0) = landing.objective(x), paper.objective(x)  # the compiled judge where there is one
+    np.testing.assert_array_equal(terms, terms0)
+    assert E == pytest.approx(E0 + 9 * table2.w_v * terms0[1], rel=1e-12)
+    assert landing.python_objective(x)[0] == pytest.approx(E, rel=1e-9)
+    gentle = FlightPath(np.array([[0.0, 0, 0], [50.0, 0, 0], [100.0, 0, 0]]), np.array([12.0, 10.0, 8.0]))
+    share = synthesis.path_braking(gentle, 0.0, 1.0 / 2.9) / synthesis.BRAKING_ONSET_G
+    assert 0.05 < share < 1.0
+    assert settings.window_weights(load_bird("eagle"), gentle, 0.0).w_v == pytest.approx(table2.w_v * (1 + 9 * share), rel=1e-12)
+    assert settings.fingerprint()["braking_speed_weight"] == 10.0 and "braking_speed_weight" not in synthesis.SynthesisSettings().fingerprint()
+    for bad in (0.0, -1.0, float("inf"), "10", True):
+        with pytest.raises(synthesis.ParameterError, match="braking_speed_weight"):
+            synthesis.SynthesisSettings(braking_speed_weight=bad)
 
 
 def test_weights_replace_the_bird_files_and_judge_every_beat(tmp_path, eagle_sim):

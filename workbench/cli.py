@@ -510,6 +510,7 @@ def fly_path(
     power_weight: float = 0.0,
     time_step_multiple: float | None = None,
     flare: bool = False,
+    braking_speed_weight: float = 1.0,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
 
@@ -518,6 +519,7 @@ def fly_path(
     ``time_step_multiple``: the simulator's step times the bird file's (None:
     the synthesis's default, :data:`workbench.synthesis.TIME_STEP_MULTIPLE`).
     ``flare``: Appendix B's braking toward the path's speed (``SynthesisSettings.flare``).
+    ``braking_speed_weight``: w_v times this where the path brakes (``SynthesisSettings.braking_speed_weight``).
     ``bird_name`` None: the bird the scenario is made for. ``out_dir`` None:
     ``results/<bird>/<scenario>``. A folder holding a previous run is refused
     unless ``resume`` (continue its checkpoint) or ``force`` (start afresh;
@@ -538,7 +540,7 @@ def fly_path(
             raise ParameterError(option, value, f"a whole number of {what} >= 1")
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise ParameterError("--slowdown", slowdown, "a positive factor")
-    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight, time_step_multiple, flare)
+    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight, time_step_multiple, flare, braking_speed_weight)
     scenario = load_scenario(path_name)
     bird = load_bird(bird_name if bird_name is not None else scenario.bird)
     if extra_drag and bird.extra_drag is None:
@@ -554,7 +556,7 @@ def fly_path(
     return _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown)
 
 
-def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0, time_step_multiple=None, flare=False):
+def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0, time_step_multiple=None, flare=False, braking_speed_weight=1.0):
     """The synthesis settings of the command line, checked (an unknown optimizer or option is exit 2)."""
     from workbench.errors import ParameterError
     from workbench.synthesis import SynthesisSettings
@@ -562,7 +564,7 @@ def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=
     try:
         return SynthesisSettings(
             iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {}, weights=weights or None,
-            power_weight=power_weight, time_step_multiple=time_step_multiple, flare=flare,
+            power_weight=power_weight, time_step_multiple=time_step_multiple, flare=flare, braking_speed_weight=braking_speed_weight,
         )
     except ParameterError as e:
         name = "weight" if e.parameter.startswith("weights") else e.parameter.replace("_", "-")
@@ -887,6 +889,11 @@ def _parser() -> argparse.ArgumentParser:
         "--flare", action="store_true",
         help="Appendix B's desired orientation brakes toward the path's speed: a bird faster than its path is asked to pitch up (beyond the paper)",
     )
+    fly_cmd.add_argument(
+        "--braking-speed-weight", type=float, default=1.0, metavar="K",
+        help="judge the speed K times more firmly (w_v times K) where the path brakes, fully from 0.25 g on (beyond the paper; what it does to the landings: "
+        "the README's issue 12); default 1: Table 2's w_v everywhere",
+    )
 
     compare_help = "fly the first wingbeats of a path once per optimizer from the same start; comparison.json and comparison.png"
     compare = commands.add_parser("compare", help=compare_help, description=compare_help)
@@ -978,7 +985,7 @@ def main(argv: list[str] | None = None) -> int:
                 bird, args.path, args.out, seed=args.seed, iterations=args.iterations, resume=args.resume, force=args.force, workers=args.workers,
                 animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
                 weights=_weights(args.weight), extra_drag=args.extra_drag, power_weight=args.power_weight,
-                time_step_multiple=args.time_step_multiple, flare=args.flare,
+                time_step_multiple=args.time_step_multiple, flare=args.flare, braking_speed_weight=args.braking_speed_weight,
             )
             complete = True
         elif args.command == "compare":

@@ -52,6 +52,9 @@ speed at ``s1``, instead of the bird's own slowing down
 (:func:`workbench.path.desired_orientation`). With the paper's reading a
 candidate that does not brake is never asked to pitch up, so E_r does not
 tell a landing bird to flare; with ``flare`` a bird faster than its path is.
+``braking_speed_weight``: w_v times that factor in the windows where the
+path slows down (:func:`path_braking`; Table 2's w_v where it does not), so a
+landing is judged on its speed more firmly than the rest of the flight.
 
 Determinism and checkpoints: beat ``k`` anneals with the seed
 ``SeedSequence([seed, k])``, and the loop's whole state is written after
@@ -107,6 +110,9 @@ __all__ = [
     "flight_trajectory",
     "initial_flight_state",
     "pennycuick_frequency",
+    "path_braking",
+    "BRAKING_ONSET_G",
+    "BRAKING_LOOKAHEAD_PERIODS",
 ]
 
 log = logging.getLogger(__name__)
@@ -117,6 +123,13 @@ TIME_STEP_MULTIPLE = 1.0
 #: The largest step multiple accepted: beyond it the paper's explicit PD would leave its stability bound for the
 #: bundled birds' gains (``model.check_consistency``: omega dt = 0.4 times the multiple, against 1.24).
 MAX_TIME_STEP_MULTIPLE = 3.0
+
+#: :func:`path_braking`: the braking (in g) from which a window takes :attr:`SynthesisSettings.braking_speed_weight`
+#: whole (less braking: a share in proportion). Only the path's slowing down counts, not gravity's pull along a
+#: descent at constant speed; the shipped landings ask 0.6-0.9 g of it, so they take the whole factor from their onset.
+BRAKING_ONSET_G = 0.25
+#: :func:`path_braking` looks this many reference wingbeat periods of travel ahead: the beat judged and the next.
+BRAKING_LOOKAHEAD_PERIODS = 2.0
 
 _CHECKPOINT = "checkpoint.npz"
 #: Version of the checkpoint's layout (part of its fingerprint). Still 1: the optimizer's fields of a beat
@@ -154,6 +167,9 @@ class SynthesisSettings:
     #: Appendix B's braking toward the path's speed, so a bird faster than its path is asked to pitch up and brake
     #: (beyond the paper, :func:`workbench.path.desired_orientation`); False: the paper's, the bird's own slowing down.
     flare: bool = False
+    #: w_v times this in the windows where the path brakes, in proportion up to :data:`BRAKING_ONSET_G` (beyond the paper,
+    #: :func:`path_braking`, :meth:`window_weights`); 1: Table 2's w_v everywhere.
+    braking_speed_weight: float = 1.0
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
@@ -181,6 +197,10 @@ class SynthesisSettings:
         if not isinstance(self.flare, (bool, _numpy.bool_)):
             raise ParameterError("flare", self.flare, "True or False (False: the paper's Appendix B)")
         object.__setattr__(self, "flare", bool(self.flare))
+        k = self.braking_speed_weight
+        if isinstance(k, bool) or not isinstance(k, (int, float)) or not (math.isfinite(k) and k > 0):
+            raise ParameterError("braking_speed_weight", k, "a finite number > 0, times w_v where the path brakes (1: Table 2's w_v everywhere)")
+        object.__setattr__(self, "braking_speed_weight", float(k))
         m = self.time_step_multiple
         if m is not None:
             if isinstance(m, bool) or not isinstance(m, (int, float)) or not (math.isfinite(m) and 0 < m <= MAX_TIME_STEP_MULTIPLE):
@@ -205,6 +225,8 @@ class SynthesisSettings:
             d.pop("power_weight")
         if not self.flare:  # the paper's Appendix B: as runs before this field
             d.pop("flare")
+        if self.braking_speed_weight == 1.0:  # Table 2's w_v throughout: as runs before this field
+            d.pop("braking_speed_weight")
         if d["time_step_multiple"] in (None, 1.0):  # Table 2's step: as runs before this field (the simulator's dt is in the key anyway)
             d.pop("time_step_multiple")
         return d
@@ -217,6 +239,19 @@ class SynthesisSettings:
     def objective_weights(self, bird: Bird) -> ObjectiveWeights:
         """The weights the beats are judged with: the bird file's (Table 2), with :attr:`weights` replacing some."""
         return bird.weights if self.weights is None else dataclasses.replace(bird.weights, **dict(self.weights))
+
+    def window_weights(self, bird: Bird, path: FlightPath, s: float) -> ObjectiveWeights:
+        """The weights of the window starting at arc length ``s`` of ``path``: :meth:`objective_weights`, w_v times the braking share.
+
+        The share is ``min(1, path_braking / BRAKING_ONSET_G)``: w_v grows from
+        its value to :attr:`braking_speed_weight` times it as the path's
+        braking ahead grows to :data:`BRAKING_ONSET_G`.
+        """
+        weights = self.objective_weights(bird)
+        if self.braking_speed_weight == 1.0:
+            return weights
+        share = min(1.0, path_braking(path, s, 1.0 / float(bird.reference.wingbeat_frequency)) / BRAKING_ONSET_G)
+        return dataclasses.replace(weights, w_v=weights.w_v * (1.0 + (self.braking_speed_weight - 1.0) * share))
 
     def annealing(self) -> Annealing:
         """The annealing these settings describe (§5.2): the default optimizer, and the fallback of the others."""
@@ -314,6 +349,24 @@ def pennycuick_frequency(mass, span, area, gravity=9.81, rho=1.225) -> float:
     (the formula of ``shared/reference/birds.md``).
     """
     return float(mass ** (3 / 8) * gravity**0.5 * span ** (-23 / 24) * area ** (-1 / 3) * rho ** (-3 / 8))
+
+
+def path_braking(path: FlightPath, s: float, period: float) -> float:
+    """The braking the path asks ahead of arc length ``s``, in g: ``max(0, v0² - v1²) / (2 L g)`` (beyond the paper).
+
+    ``v0`` is the desired speed at ``s``, ``v1`` at ``s + L``, ``L`` the travel
+    of :data:`BRAKING_LOOKAHEAD_PERIODS` periods ``period`` (s) at ``v0``, cut
+    at the path's end: the mean deceleration a bird on schedule needs over
+    the coming beats. 0 where the path keeps or gains speed, and at its end.
+    """
+    length = float(path.length)
+    s0 = min(max(float(s), 0.0), length)
+    v0 = float(path.speed(s0))
+    ahead = min(v0 * BRAKING_LOOKAHEAD_PERIODS * float(period), length - s0)
+    if ahead <= 0.0:
+        return 0.0
+    v1 = float(path.speed(s0 + ahead))
+    return max(0.0, v0 * v0 - v1 * v1) / (2.0 * ahead * 9.81)
 
 
 def initial_flight_state(sim: Simulator, path: FlightPath, speed: float, wind=(0.0, 0.0, 0.0)) -> _numpy.ndarray:
@@ -723,7 +776,7 @@ class BeatProblem:
     route: FlightPath  #: the scenario's path (continued straight past its end) progress is measured on
     s_start: float  #: arc length on ``route`` closest to the bird at the restart
     forward: _numpy.ndarray | None = None  #: facing to keep on vertical path stretches (Appendix B)
-    weights: ObjectiveWeights | None = None  #: the objective's weights (``SynthesisSettings.objective_weights``); None: the bird file's
+    weights: ObjectiveWeights | None = None  #: the objective's weights (``SynthesisSettings.window_weights``: the file's with the overrides, w_v firmer where the path brakes); None: the bird file's
     power_weight: float = 0.0  #: w_P of :meth:`power_term` in :meth:`objective` (``SynthesisSettings.power_weight``)
     flare: bool = False  #: Appendix B's braking toward the path's speed (``SynthesisSettings.flare``, beyond the paper)
     compiled_objective: bool = True  #: judge candidates in one compiled call where the simulator is compiled (:meth:`objective`)
@@ -882,7 +935,7 @@ def _problem(sim, bird, scenario, path, wind, loop: _Loop, s_c, settings, symmet
         path,
         s_c,
         loop.forward,
-        settings.objective_weights(bird),
+        settings.window_weights(bird, path, s_c),
         settings.power_weight,
         settings.flare,
     )
