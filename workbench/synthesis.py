@@ -82,6 +82,7 @@ from workbench import results
 from workbench.anneal import STEP, TEMPERATURE_SCALE
 from workbench.birds import Bird, ObjectiveWeights, load_bird
 from workbench.errors import CompilationError, ParameterError, SimulationDiverged, WorkbenchError
+from workbench.feasibility import GRAVITY
 from workbench.objective import TERMS, evaluate
 from workbench.optimize import Annealing, make_optimizer
 from workbench.path import FlightPath, Scenario, desired_orientation, load_scenario, merging_path
@@ -366,7 +367,7 @@ def path_braking(path: FlightPath, s: float, period: float) -> float:
     if ahead <= 0.0:
         return 0.0
     v1 = float(path.speed(s0 + ahead))
-    return max(0.0, v0 * v0 - v1 * v1) / (2.0 * ahead * 9.81)
+    return max(0.0, v0 * v0 - v1 * v1) / (2.0 * ahead * GRAVITY)
 
 
 def initial_flight_state(sim: Simulator, path: FlightPath, speed: float, wind=(0.0, 0.0, 0.0)) -> _numpy.ndarray:
