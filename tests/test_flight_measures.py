@@ -5,6 +5,7 @@ path's own speed, curvature and slope for the cruise beats, hand-made beat
 records for the counts.
 """
 
+import math
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -13,6 +14,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from workbench import results
+from workbench.errors import ParameterError
 from workbench.path import load_scenario
 
 
@@ -250,6 +252,20 @@ def test_landing_budget_splits_the_end_error_into_what_was_carried_in_and_brakin
     assert budget.braking_made_g == pytest.approx((121 - 36) / (2 * 10 * 9.81))
     # Braking exactly as asked from 11 m/s: 121 - 96 = 25 m²/s² left, 5 m/s at the end, 3 m/s of the final 4.
     assert budget.carried_in_error == pytest.approx(3.0) and budget.end_error == pytest.approx(4.0)
+
+
+def test_landing_entry_tolerance_is_the_excess_that_braking_as_asked_leaves_within_the_goal():
+    speeds = [10.0] * 21 + list(numpy.linspace(10.0, 2.0, 11)[1:])
+    budget = results.landing_speed_budget(_straight_flight(speeds, [(19.5, 1.0), (30.2, 4.0)]))
+    # (2 + 1)² − 2² = 5 m²/s² of excess allowed: √(100 + 5) − 10 m/s.
+    assert budget.entry_tolerance() == pytest.approx(math.sqrt(105.0) - 10.0, rel=1e-14)
+    assert budget.entry_tolerance(0.5) == pytest.approx(math.sqrt(100.0 + 2.5**2 - 4.0) - 10.0, rel=1e-14)
+    for within in (0.1, 1.0, 3.0):  # a bird coming in that much faster, braking as asked, ends exactly `within` fast
+        excess = (10.0 + budget.entry_tolerance(within)) ** 2 - 100.0
+        assert results._carried_in(excess, 2.0) == pytest.approx(within, rel=1e-12)
+    for bad in (0.0, -1.0, math.nan, math.inf):
+        with pytest.raises(ParameterError, match="within"):
+            budget.entry_tolerance(bad)
 
 
 def test_landing_budget_of_a_path_braking_from_its_start_uses_the_start_speed():

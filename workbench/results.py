@@ -595,6 +595,23 @@ class LandingBudget(NamedTuple):
         """``speed_out − path_speed_out``: the flight's final speed error."""
         return self.speed_out - self.path_speed_out
 
+    def entry_tolerance(self, within: float = 1.0) -> float:
+        """How much faster than the path a bird may come into the braking and still end within ``within`` m/s of its end speed.
+
+        Braking exactly as asked keeps the onset's excess ``v² − v_path²``
+        (:attr:`carried_in_error`), so the largest excess is ``(v_end +
+        within)² − v_end²`` and the entry tolerance ``√(v_in² + that) −
+        v_in``: a property of the path alone. Where the path ends slow it is
+        small: a raven landing from 13.5 to 2.5 m/s ends within issue 12's
+        1 m/s only if it comes in within 0.22 m/s (or brakes harder than
+        asked).
+        """
+        if not (math.isfinite(within) and within > 0):
+            raise ParameterError("within", within, "a finite speed > 0 (m/s)")
+        v_in, v_out = self.path_speed_in, self.path_speed_out
+        excess = (v_out + within) ** 2 - v_out**2
+        return float(excess / (math.sqrt(v_in**2 + excess) + v_in))  # √(v_in² + excess) − v_in without the cancellation
+
 
 def landing_speed_budget(run) -> LandingBudget | None:
     """The landing's speed error split into what the bird brought into the braking and how hard it braked (None if the path does not end braking).
