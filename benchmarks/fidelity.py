@@ -8,6 +8,7 @@
     python benchmarks/fidelity.py eagle-perch --power-weight 10             # E plus a mechanical power term
     python benchmarks/fidelity.py eagle-landing --flare --seeds 0 1 2       # Appendix B braking toward the path's speed
     python benchmarks/fidelity.py raven-full --flare --braking-speed-weight 10  # and w_v ten times where the path brakes
+    python benchmarks/fidelity.py raven-full --flare --braking-speed-weight 10 --braking-lookahead 1  # judged a period further there
 
 Each run is a real synthesis (the paper's E unless ``--weight`` replaces
 weights, 1000 iterations per beat, both cores); a scenario takes 1-6 minutes
@@ -23,7 +24,8 @@ JSON object per run instead (the summary's figures and the goals).
 ``--power-weight`` adds the power term (``SynthesisSettings.power_weight``),
 ``--flare`` Appendix B's braking toward the path's speed
 (``SynthesisSettings.flare``), ``--braking-speed-weight K`` w_v times K
-where the path brakes (``SynthesisSettings.braking_speed_weight``).
+where the path brakes (``SynthesisSettings.braking_speed_weight``), ``--braking-lookahead L``
+each candidate judged L of its own periods past its end there (``SynthesisSettings.braking_lookahead``).
 """
 
 from __future__ import annotations
@@ -48,16 +50,18 @@ def _bird(scenario, scale: float, extra_drag: bool = False):
     return dataclasses.replace(bird, reference=reference)
 
 
-def run(name: str, seed: int, scale: float, iterations: int, weights: dict | None, extra_drag: bool = False, power_weight: float = 0.0, flare: bool = False, braking_speed_weight: float = 1.0) -> dict:
+def run(name: str, seed: int, scale: float, iterations: int, weights: dict | None, extra_drag: bool = False, power_weight: float = 0.0, flare: bool = False, braking_speed_weight: float = 1.0,
+        braking_lookahead: float = 0.0) -> dict:
     scenario = load_scenario(name)
     bird = _bird(scenario, scale, extra_drag)
     started = time.perf_counter()
-    result = synthesis.synthesize(bird, scenario, iterations=iterations, seed=seed, weights=weights, power_weight=power_weight, flare=flare, braking_speed_weight=braking_speed_weight, simulator=build(bird))
+    result = synthesis.synthesize(bird, scenario, iterations=iterations, seed=seed, weights=weights, power_weight=power_weight, flare=flare, braking_speed_weight=braking_speed_weight,
+                                   braking_lookahead=braking_lookahead, simulator=build(bird))
     summary = result.summary()
     goals = results.fidelity_goals(summary)
     return {
         "scenario": name, "seed": seed, "f_ref_scale": scale, "f_ref_hz": float(bird.reference.wingbeat_frequency),
-        "iterations": iterations, "weights": weights, "extra_drag": extra_drag, "power_weight": power_weight, "flare": flare, "braking_speed_weight": braking_speed_weight, "wall_s": round(time.perf_counter() - started, 1),
+        "iterations": iterations, "weights": weights, "extra_drag": extra_drag, "power_weight": power_weight, "flare": flare, "braking_speed_weight": braking_speed_weight, "braking_lookahead": braking_lookahead, "wall_s": round(time.perf_counter() - started, 1),
         "cruise_wingbeat_frequency_hz": summary["cruise_wingbeat_frequency_hz"], "pennycuick_1996_hz": summary["reference"]["pennycuick_1996_hz"],
         "frequencies_hz": [round(float(f), 3) for f in result.frequencies()],
         "goals": [g._asdict() for g in goals],
@@ -84,6 +88,7 @@ def main(argv=None) -> int:
     parser.add_argument("--extra-drag", action="store_true", help="add Pennycuick's induced and body drag (workbench.extra_drag)")
     parser.add_argument("--flare", action="store_true", help="Appendix B's braking toward the path's speed (as workbench fly)")
     parser.add_argument("--braking-speed-weight", type=float, default=1.0, metavar="K", help="w_v times K where the path brakes (as workbench fly)")
+    parser.add_argument("--braking-lookahead", type=float, default=0.0, metavar="L", help="judge candidates L periods past their end where the path brakes (as workbench fly)")
     parser.add_argument("--json", action="store_true")
     args = parser.parse_args(argv)
     weights = None
@@ -96,7 +101,8 @@ def main(argv=None) -> int:
     for name in args.scenarios:
         for scale in args.f_ref_scale:
             for seed in args.seeds:
-                r = run(name, seed, scale, args.iterations, weights, args.extra_drag, args.power_weight, args.flare, args.braking_speed_weight)
+                r = run(name, seed, scale, args.iterations, weights, args.extra_drag, args.power_weight, args.flare, args.braking_speed_weight,
+                        args.braking_lookahead)
                 runs.append(r)
                 if args.json:
                     print(json.dumps(r), flush=True)

@@ -421,6 +421,16 @@ def test_fly_braking_speed_weight_reaches_the_synthesis_settings(tmp_path, capsy
     assert "--braking-speed-weight" in capsys.readouterr().err and len(seen) == 2
 
 
+def test_fly_braking_lookahead_reaches_the_synthesis_settings(tmp_path, capsys, monkeypatch):
+    seen = []
+    monkeypatch.setattr(cli, "_synthesize_and_write", lambda bird, scenario, out_dir, settings, *rest: seen.append(settings) or [])
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--braking-lookahead", "1", "--no-animation", "--out", str(tmp_path / "a")]) == 0
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--no-animation", "--out", str(tmp_path / "b")]) == 0
+    assert [s.braking_lookahead for s in seen] == [1.0, 0.0]
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--braking-lookahead", "4", "--no-animation", "--out", str(tmp_path / "c")]) == 2
+    assert "--braking-lookahead" in capsys.readouterr().err and len(seen) == 2
+
+
 def test_fly_time_step_multiple_builds_the_simulator_at_it(tmp_path, capsys, monkeypatch):
     """--time-step-multiple M builds the simulator at M times the bird file's step; a multiple out of range is refused before any work."""
     built = []

@@ -366,6 +366,32 @@ def test_the_braking_speed_weight_firms_w_v_only_where_the_path_brakes(eagle_sim
             synthesis.SynthesisSettings(braking_speed_weight=bad)
 
 
+def test_the_braking_lookahead_judges_a_landing_candidate_a_period_past_its_beat(eagle_sim):
+    """SynthesisSettings.braking_lookahead: where the path brakes, a candidate is rolled on, its beat continued, and judged there; in Python."""
+    settings = synthesis.SynthesisSettings(braking_lookahead=1.0)
+    landing = synthesis.first_beat_problem(eagle_sim, "eagle-landing", settings)
+    paper = synthesis.first_beat_problem(eagle_sim, "eagle-landing")
+    cruise = synthesis.first_beat_problem(eagle_sim, "eagle-cruise", settings)
+    assert (landing.lookahead, paper.lookahead, cruise.lookahead) == (1.0, 0.0, 0.0)
+    x = landing.x_start
+    duration, dt = float(landing.beat(x).duration), eagle_sim.dt
+    short, long = paper.simulate(x), landing.simulate(x)
+    assert short.times[-1] == pytest.approx(landing.T + duration, abs=dt) and long.times[-1] == pytest.approx(landing.T + 2 * duration, abs=dt)
+    n = short.times.size
+    np.testing.assert_array_equal(long.states[:n], short.states)  # the same beat, continued: its first part is the short rollout, bit for bit
+    assert landing._candidate_objective is None  # the compiled graph judges at the beat's end
+    E, terms = landing.objective(x)
+    reference = paper.evaluate(x, trajectory=long)  # the paper's judge, on the continued rollout
+    assert E == reference.total and np.array_equal(terms, reference.terms.as_array())
+    assert abs(E - paper.objective(x)[0]) > 1e-3 * abs(E)
+    assert settings.fingerprint()["braking_lookahead"] == 1.0 and "braking_lookahead" not in synthesis.SynthesisSettings().fingerprint()
+    for bad in (-0.5, 3.5, float("inf"), float("nan"), "1", True):
+        with pytest.raises(synthesis.ParameterError, match="braking_lookahead"):
+            synthesis.SynthesisSettings(braking_lookahead=bad)
+    with pytest.raises(synthesis.ParameterError, match="braking_lookahead"):
+        synthesis.SynthesisSettings(braking_lookahead=1.0, optimizer="ipopt")
+
+
 def test_weights_replace_the_bird_files_and_judge_every_beat(tmp_path, eagle_sim):
     """SynthesisSettings.weights: each beat's E is the weighted sum of its own terms with the replaced weights; fingerprinted."""
     run = synthesis.synthesize("eagle", "eagle-cruise", iterations=4, seed=2, max_beats=2, weights={"w_v": 100}, out=tmp_path, simulator=eagle_sim)

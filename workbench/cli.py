@@ -511,6 +511,7 @@ def fly_path(
     time_step_multiple: float | None = None,
     flare: bool = False,
     braking_speed_weight: float = 1.0,
+    braking_lookahead: float = 0.0,
 ) -> list[Path]:
     """Synthesize a flight along a scenario's path and write results, plots and animation (``workbench fly``; module docstring).
 
@@ -520,6 +521,7 @@ def fly_path(
     the synthesis's default, :data:`workbench.synthesis.TIME_STEP_MULTIPLE`).
     ``flare``: Appendix B's braking toward the path's speed (``SynthesisSettings.flare``).
     ``braking_speed_weight``: w_v times this where the path brakes (``SynthesisSettings.braking_speed_weight``).
+    ``braking_lookahead``: where the path brakes, judge each candidate this many of its periods past its end (``SynthesisSettings.braking_lookahead``).
     ``bird_name`` None: the bird the scenario is made for. ``out_dir`` None:
     ``results/<bird>/<scenario>``. A folder holding a previous run is refused
     unless ``resume`` (continue its checkpoint) or ``force`` (start afresh;
@@ -540,7 +542,7 @@ def fly_path(
             raise ParameterError(option, value, f"a whole number of {what} >= 1")
     if not (math.isfinite(slowdown) and slowdown > 0):
         raise ParameterError("--slowdown", slowdown, "a positive factor")
-    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight, time_step_multiple, flare, braking_speed_weight)
+    settings = _settings(iterations, seed, workers, max_beats, optimizer, optimizer_options, weights, power_weight, time_step_multiple, flare, braking_speed_weight, braking_lookahead)
     scenario = load_scenario(path_name)
     bird = load_bird(bird_name if bird_name is not None else scenario.bird)
     if extra_drag and bird.extra_drag is None:
@@ -556,7 +558,10 @@ def fly_path(
     return _synthesize_and_write(bird, scenario, out_dir, settings, resume, animation, slowdown)
 
 
-def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0, time_step_multiple=None, flare=False, braking_speed_weight=1.0):
+def _settings(
+    iterations, seed, workers, max_beats, optimizer, options, weights=None, power_weight=0.0, time_step_multiple=None, flare=False, braking_speed_weight=1.0,
+    braking_lookahead=0.0,
+):
     """The synthesis settings of the command line, checked (an unknown optimizer or option is exit 2)."""
     from workbench.errors import ParameterError
     from workbench.synthesis import SynthesisSettings
@@ -565,6 +570,7 @@ def _settings(iterations, seed, workers, max_beats, optimizer, options, weights=
         return SynthesisSettings(
             iterations=iterations, seed=seed, workers=workers, max_beats=max_beats, optimizer=optimizer, optimizer_options=options or {}, weights=weights or None,
             power_weight=power_weight, time_step_multiple=time_step_multiple, flare=flare, braking_speed_weight=braking_speed_weight,
+            braking_lookahead=braking_lookahead,
         )
     except ParameterError as e:
         name = "weight" if e.parameter.startswith("weights") else e.parameter.replace("_", "-")
@@ -894,6 +900,11 @@ def _parser() -> argparse.ArgumentParser:
         help="judge the speed K times more firmly (w_v times K) where the path brakes, fully from 0.25 g on (beyond the paper; what it does to the landings: "
         "the README's issue 12); default 1: Table 2's w_v everywhere",
     )
+    fly_cmd.add_argument(
+        "--braking-lookahead", type=float, default=0.0, metavar="L",
+        help="where the path brakes, judge each candidate L of its own periods past its end, its beat continued (beyond the paper; at most 3; "
+        "the README's issue 12); default 0: at the beat's end, as the paper",
+    )
 
     compare_help = "fly the first wingbeats of a path once per optimizer from the same start; comparison.json and comparison.png"
     compare = commands.add_parser("compare", help=compare_help, description=compare_help)
@@ -986,6 +997,7 @@ def main(argv: list[str] | None = None) -> int:
                 animation=not args.no_animation, max_beats=args.max_beats, optimizer=args.optimizer, optimizer_options=_optimizer_options(args.optimizer_option),
                 weights=_weights(args.weight), extra_drag=args.extra_drag, power_weight=args.power_weight,
                 time_step_multiple=args.time_step_multiple, flare=args.flare, braking_speed_weight=args.braking_speed_weight,
+                braking_lookahead=args.braking_lookahead,
             )
             complete = True
         elif args.command == "compare":

@@ -55,6 +55,10 @@ tell a landing bird to flare; with ``flare`` a bird faster than its path is.
 ``braking_speed_weight``: w_v times that factor in the windows where the
 path slows down (:func:`path_braking`; Table 2's w_v where it does not), so a
 landing is judged on its speed more firmly than the rest of the flight.
+``braking_lookahead``: in those windows a candidate is judged that many of
+its own periods past its end, its beat continued, instead of at its end
+(§5.1 judges a beat where it ends): a beat that brakes now but leaves the
+bird pitched or spinning where the next beat cannot brake is charged for it.
 
 Determinism and checkpoints: beat ``k`` anneals with the seed
 ``SeedSequence([seed, k])``, and the loop's whole state is written after
@@ -114,6 +118,7 @@ __all__ = [
     "path_braking",
     "BRAKING_ONSET_G",
     "BRAKING_LOOKAHEAD_PERIODS",
+    "MAX_BRAKING_LOOKAHEAD",
 ]
 
 log = logging.getLogger(__name__)
@@ -131,6 +136,9 @@ MAX_TIME_STEP_MULTIPLE = 3.0
 BRAKING_ONSET_G = 0.25
 #: :func:`path_braking` looks this many reference wingbeat periods of travel ahead: the beat judged and the next.
 BRAKING_LOOKAHEAD_PERIODS = 2.0
+#: The largest :attr:`SynthesisSettings.braking_lookahead`, in the candidate's own periods: a few beats ahead; further,
+#: a beat continued unchanged says little about the flight the next beats will make.
+MAX_BRAKING_LOOKAHEAD = 3.0
 
 _CHECKPOINT = "checkpoint.npz"
 #: Version of the checkpoint's layout (part of its fingerprint). Still 1: the optimizer's fields of a beat
@@ -171,6 +179,10 @@ class SynthesisSettings:
     #: w_v times this in the windows where the path brakes, in proportion up to :data:`BRAKING_ONSET_G` (beyond the paper,
     #: :func:`path_braking`, :meth:`window_weights`); 1: Table 2's w_v everywhere.
     braking_speed_weight: float = 1.0
+    #: In the windows where the path brakes (:func:`path_braking` > 0), a candidate is judged this many of its own
+    #: periods past its beat's end, the beat continued (beyond the paper, :meth:`window_lookahead`,
+    #: :attr:`BeatProblem.lookahead`); 0: at its end, as §5.1. Annealing's judge only.
+    braking_lookahead: float = 0.0
 
     def __post_init__(self):
         options = self.optimizer_options.items() if isinstance(self.optimizer_options, dict) else self.optimizer_options
@@ -202,6 +214,12 @@ class SynthesisSettings:
         if isinstance(k, bool) or not isinstance(k, (int, float)) or not (math.isfinite(k) and k > 0):
             raise ParameterError("braking_speed_weight", k, "a finite number > 0, times w_v where the path brakes (1: Table 2's w_v everywhere)")
         object.__setattr__(self, "braking_speed_weight", float(k))
+        look = self.braking_lookahead
+        if isinstance(look, bool) or not isinstance(look, (int, float)) or not (math.isfinite(look) and 0 <= look <= MAX_BRAKING_LOOKAHEAD):
+            raise ParameterError("braking_lookahead", look, f"a number in [0, {MAX_BRAKING_LOOKAHEAD:g}]: the candidate's own periods judged past its end where the path brakes (0: at its end, §5.1)")
+        if look and self.optimizer != "anneal":
+            raise ParameterError("braking_lookahead", look, f"0 with optimizer {self.optimizer!r} (the look-ahead is annealing's judge; the gradient optimizers judge the beat's own window)")
+        object.__setattr__(self, "braking_lookahead", float(look))
         m = self.time_step_multiple
         if m is not None:
             if isinstance(m, bool) or not isinstance(m, (int, float)) or not (math.isfinite(m) and 0 < m <= MAX_TIME_STEP_MULTIPLE):
@@ -228,6 +246,8 @@ class SynthesisSettings:
             d.pop("flare")
         if self.braking_speed_weight == 1.0:  # Table 2's w_v throughout: as runs before this field
             d.pop("braking_speed_weight")
+        if not self.braking_lookahead:  # judged at the beat's end: as runs before this field
+            d.pop("braking_lookahead")
         if d["time_step_multiple"] in (None, 1.0):  # Table 2's step: as runs before this field (the simulator's dt is in the key anyway)
             d.pop("time_step_multiple")
         return d
@@ -253,6 +273,12 @@ class SynthesisSettings:
             return weights
         share = min(1.0, path_braking(path, s, 1.0 / float(bird.reference.wingbeat_frequency)) / BRAKING_ONSET_G)
         return dataclasses.replace(weights, w_v=weights.w_v * (1.0 + (self.braking_speed_weight - 1.0) * share))
+
+    def window_lookahead(self, bird: Bird, path: FlightPath, s: float) -> float:
+        """The look-ahead of the window starting at arc length ``s`` of ``path``: :attr:`braking_lookahead` where the path brakes ahead (:func:`path_braking` > 0), else 0."""
+        if not self.braking_lookahead:
+            return 0.0
+        return self.braking_lookahead if path_braking(path, s, 1.0 / float(bird.reference.wingbeat_frequency)) > 0.0 else 0.0
 
     def annealing(self) -> Annealing:
         """The annealing these settings describe (§5.2): the default optimizer, and the fallback of the others."""
@@ -781,6 +807,9 @@ class BeatProblem:
     power_weight: float = 0.0  #: w_P of :meth:`power_term` in :meth:`objective` (``SynthesisSettings.power_weight``)
     flare: bool = False  #: Appendix B's braking toward the path's speed (``SynthesisSettings.flare``, beyond the paper)
     compiled_objective: bool = True  #: judge candidates in one compiled call where the simulator is compiled (:meth:`objective`)
+    #: A candidate is simulated and judged this many of its own periods past its beat's end, the beat continued
+    #: (``SynthesisSettings.braking_lookahead`` where the path brakes; beyond the paper); 0: at its end (§5.1).
+    lookahead: float = 0.0
 
     @property
     def objective_weights(self) -> ObjectiveWeights:
@@ -830,9 +859,15 @@ class BeatProblem:
         return schedule_parameters(self.prev, beat, self.prev_start, self.T)
 
     def simulate(self, vector) -> Trajectory:
-        """Roll a candidate out from the restart to the end of its beat (raises SimulationDiverged)."""
+        """Roll a candidate out from the restart to the end of its beat (raises SimulationDiverged).
+
+        With a :attr:`lookahead` the rollout runs on ``lookahead`` of the
+        beat's periods past its end, the beat continued (its pattern is
+        periodic), and the candidate is judged there.
+        """
         beat = vector if isinstance(vector, WingbeatParams) else self.beat(vector)
-        return self.simulator.rollout(self.packed(beat), self.start_state(beat), self.t_s, self.T + float(beat.duration) - self.t_s, self.wind)
+        end = self.T + (1.0 + self.lookahead) * float(beat.duration)
+        return self.simulator.rollout(self.packed(beat), self.start_state(beat), self.t_s, end - self.t_s, self.wind)
 
     def evaluate(self, vector, trajectory=None, weights=None):
         """The :class:`workbench.objective.Evaluation` of a candidate (simulated here unless ``trajectory`` is given)."""
@@ -863,7 +898,8 @@ class BeatProblem:
         ``terms`` are §5.1's six; the power term (:meth:`power_term`) joins
         only the total, and only with a :attr:`power_weight`.
 
-        Where the simulator is compiled (and :attr:`compiled_objective`)
+        Where the simulator is compiled (and :attr:`compiled_objective`, and
+        no :attr:`lookahead`)
         the candidate is judged in one compiled call, Python nowhere between
         its vector and its E: the rollout, the path look-up, the six terms
         and the power term's mean power in C
@@ -887,8 +923,8 @@ class BeatProblem:
     def _candidate_objective(self):
         """The compiled judge of this beat (:class:`workbench.optimize.shooting.CandidateObjective`), or None where it does not apply."""
         sim = self.simulator
-        if not self.compiled_objective or sim.stepper is None or sim.stepper.mode != "compiled":
-            return None
+        if not self.compiled_objective or self.lookahead or sim.stepper is None or sim.stepper.mode != "compiled":
+            return None  # the compiled graph judges a beat at its own end: a look-ahead is judged in Python
         from workbench.optimize import shooting
 
         try:
@@ -939,6 +975,7 @@ def _problem(sim, bird, scenario, path, wind, loop: _Loop, s_c, settings, symmet
         settings.window_weights(bird, path, s_c),
         settings.power_weight,
         settings.flare,
+        lookahead=settings.window_lookahead(bird, path, s_c),
     )
 
 
