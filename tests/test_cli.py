@@ -411,24 +411,18 @@ def test_fly_flare_reaches_the_synthesis_settings(tmp_path, capsys, monkeypatch)
     assert [s.flare for s in seen] == [True, False]
 
 
-def test_fly_braking_speed_weight_reaches_the_synthesis_settings(tmp_path, capsys, monkeypatch):
+@pytest.mark.parametrize(
+    "option, value, field, default, bad",
+    [("--braking-speed-weight", "10", "braking_speed_weight", 1.0, "0"), ("--braking-lookahead", "1", "braking_lookahead", 0.0, "4")],
+)
+def test_fly_braking_options_reach_the_synthesis_settings(tmp_path, capsys, monkeypatch, option, value, field, default, bad):
     seen = []
     monkeypatch.setattr(cli, "_synthesize_and_write", lambda bird, scenario, out_dir, settings, *rest: seen.append(settings) or [])
-    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--braking-speed-weight", "10", "--no-animation", "--out", str(tmp_path / "a")]) == 0
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", option, value, "--no-animation", "--out", str(tmp_path / "a")]) == 0
     assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--no-animation", "--out", str(tmp_path / "b")]) == 0
-    assert [s.braking_speed_weight for s in seen] == [10.0, 1.0]
-    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--braking-speed-weight", "0", "--no-animation", "--out", str(tmp_path / "c")]) == 2
-    assert "--braking-speed-weight" in capsys.readouterr().err and len(seen) == 2
-
-
-def test_fly_braking_lookahead_reaches_the_synthesis_settings(tmp_path, capsys, monkeypatch):
-    seen = []
-    monkeypatch.setattr(cli, "_synthesize_and_write", lambda bird, scenario, out_dir, settings, *rest: seen.append(settings) or [])
-    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--braking-lookahead", "1", "--no-animation", "--out", str(tmp_path / "a")]) == 0
-    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--no-animation", "--out", str(tmp_path / "b")]) == 0
-    assert [s.braking_lookahead for s in seen] == [1.0, 0.0]
-    assert cli.main(["fly", "eagle", "--path", "eagle-landing", "--braking-lookahead", "4", "--no-animation", "--out", str(tmp_path / "c")]) == 2
-    assert "--braking-lookahead" in capsys.readouterr().err and len(seen) == 2
+    assert [getattr(s, field) for s in seen] == [float(value), default]
+    assert cli.main(["fly", "eagle", "--path", "eagle-landing", option, bad, "--no-animation", "--out", str(tmp_path / "c")]) == 2
+    assert option in capsys.readouterr().err and len(seen) == 2
 
 
 def test_fly_time_step_multiple_builds_the_simulator_at_it(tmp_path, capsys, monkeypatch):
